@@ -1,0 +1,112 @@
+// A feed-forward network: a sequence of layers whose parameters live in one contiguous buffer
+// and whose gradients live in another, so that theta + mu*U, optimiser steps, soft target
+// updates and checkpoints are single vector operations. Several networks can share one buffer
+// (ParameterGroup), e.g. the two heads of a double critic.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ntk_sac/nn/layer.h"
+
+namespace ntk_sac::nn {
+
+/// A parameter tensor of a network with its PyTorch-style name and its place in the buffer.
+struct NamedParameter {
+  std::string name;  ///< e.g. "0.weight" (prefix + layer name + "." + tensor name)
+  std::vector<std::int64_t> shape;
+  std::size_t offset = 0;  ///< index of its first element in parameters()
+  std::size_t size = 0;
+};
+
+template <typename T>
+class Network {
+ public:
+  Network() = default;
+  /// A deep copy with its own buffers (same values, zero gradients).
+  Network(const Network& other);
+  Network& operator=(const Network& other);
+  Network(Network&&) noexcept = default;
+  Network& operator=(Network&&) noexcept = default;
+
+  /// Appends a layer; `name` defaults to its index (torch.nn.Sequential's naming). Reallocates
+  /// the owned buffers, keeping the values of earlier layers: build before binding.
+  void add(std::unique_ptr<Layer<T>> layer, std::string name = {});
+
+  int num_layers() const { return static_cast<int>(layers_.size()); }
+  Layer<T>& layer(int i) { return *layers_[i]; }
+  const Layer<T>& layer(int i) const { return *layers_[i]; }
+  const std::string& layer_name(int i) const { return names_[i]; }
+  int in_features() const { return layers_.empty() ? 0 : layers_.front()->in_features(); }
+  int out_features() const { return layers_.empty() ? 0 : layers_.back()->out_features(); }
+
+  std::size_t num_parameters() const { return size_; }
+  VectorMap<T> parameters() { return VectorMap<T>(params_, size_); }
+  ConstVectorMap<T> parameters() const { return ConstVectorMap<T>(params_, size_); }
+  VectorMap<T> gradients() { return VectorMap<T>(grads_, size_); }
+  ConstVectorMap<T> gradients() const { return ConstVectorMap<T>(grads_, size_); }
+  /// Moves parameters and gradients into external storage of num_parameters() elements each
+  /// (current values are copied there). Used by ParameterGroup.
+  void bind(T* params, T* grads);
+
+  void initialize(Init scheme, std::mt19937_64& rng);
+  void zero_grad() { gradients().setZero(); }
+
+  /// Forward pass of a batch (B x in_features); returns the B x out_features output. Keeps every
+  /// layer's input for backward(). Buffers are reused: no allocation while B stays the same.
+  const Matrix<T>& forward(const Matrix<T>& x);
+  /// Backward pass from dL/d(output) (B x out_features, one row per sample: per-sample weights
+  /// are just its rows). Adds dL/d(theta) to gradients() when `param_grads`; computes
+  /// dL/d(input) (input_gradient()) when `input_grad`.
+  void backward(const Matrix<T>& grad_output, bool param_grads = true, bool input_grad = false);
+
+  const Matrix<T>& output() const { return acts_.back(); }
+  const Matrix<T>& input_gradient() const { return grads_acts_.front(); }
+  /// Input of layer i of the last forward (i = num_layers(): the output).
+  const Matrix<T>& activation(int i) const { return acts_[i]; }
+  /// dL/d(activation(i)) of the last backward, for i >= 1 (and i = 0 after an input_grad pass).
+  const Matrix<T>& activation_gradient(int i) const { return grads_acts_[i]; }
+
+  std::vector<NamedParameter> named_parameters(const std::string& prefix = {}) const;
+  /// Copies parameter values from a network of the same architecture in another precision.
+  template <typename U>
+  void copy_parameters_from(const Network<U>& other) {
+    parameters() = other.parameters().template cast<T>();
+  }
+  /// "linear(30,256) relu linear(256,256) relu linear(256,1)"
+  std::string describe() const;
+
+ private:
+  void rebind_layers();
+  std::vector<std::unique_ptr<Layer<T>>> layers_;
+  std::vector<std::string> names_;
+  std::size_t size_ = 0;
+  Vector<T> own_params_, own_grads_;
+  T* params_ = nullptr;
+  T* grads_ = nullptr;
+  std::vector<Matrix<T>> acts_{1};
+  std::vector<Matrix<T>> grads_acts_{1};
+};
+
+/// Several networks laid out one after another in one parameter buffer and one gradient buffer.
+/// The networks must outlive the group and not be rebuilt while it lives.
+template <typename T>
+class ParameterGroup {
+ public:
+  ParameterGroup() = default;
+  explicit ParameterGroup(const std::vector<Network<T>*>& networks);
+  ParameterGroup(const ParameterGroup&) = delete;
+  ParameterGroup& operator=(const ParameterGroup&) = delete;
+  VectorMap<T> parameters() { return VectorMap<T>(params_.data(), params_.size()); }
+  ConstVectorMap<T> parameters() const { return ConstVectorMap<T>(params_.data(), params_.size()); }
+  VectorMap<T> gradients() { return VectorMap<T>(grads_.data(), grads_.size()); }
+  void zero_grad() { grads_.setZero(); }
+  std::size_t size() const { return params_.size(); }
+
+ private:
+  Vector<T> params_, grads_;
+};
+
+}  // namespace ntk_sac::nn

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Builds ntk_sac in Release in a catkin workspace at build/ws (or $NTK_SAC_WS), tests included.
+# Usage: scripts/build.sh [make targets...]   (default: all; e.g. scripts/build.sh tests benchmarks)
+set -euo pipefail
+repo=$(cd "$(dirname "$0")/.." && pwd)
+ws=${NTK_SAC_WS:-$repo/build/ws}
+# Debian's catkin needs Debian's python3 first on PATH (see docs/ros_on_debian.md).
+export PATH=/usr/bin:$PATH
+mkdir -p "$ws/src"
+[ -e "$ws/src/ntk_sac" ] || ln -s "$repo" "$ws/src/ntk_sac"
+[ -e "$ws/src/CMakeLists.txt" ] || ln -s /usr/share/catkin/cmake/toplevel.cmake "$ws/src/CMakeLists.txt"
+cd "$ws"
+jobs=${NTK_SAC_JOBS:-$(nproc)}
+if [ ! -f build/Makefile ]; then
+  mkdir -p build
+  (cd build && cmake ../src -DCATKIN_DEVEL_PREFIX="$ws/devel" -DCMAKE_INSTALL_PREFIX="$ws/install" \
+    -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+    -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null)
+fi
+targets=("$@"); [ ${#targets[@]} -gt 0 ] || targets=(all)
+# Re-checks the source globs first, so that new files and test folders are picked up.
+make -C build --no-print-directory cmake_check_build_system >/dev/null
+make -C build -j"$jobs" --no-print-directory "${targets[@]}"
+echo "build: $ws/devel/lib/ntk_sac/ntk_sac"

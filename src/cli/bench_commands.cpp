@@ -1,0 +1,95 @@
+// `ntk_sac bench ...`: medians of the core's hot loops, with heap allocations counted.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "alloc_counter.h"
+#include "commands.h"
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/nn/mlp.h"
+
+namespace ntk_sac::cli {
+namespace {
+
+struct Timing {
+  double median_ms = 0, min_ms = 0;
+  std::uint64_t allocations = 0;  // inside the timed repetitions
+};
+
+// Runs fn `warmup` times, then `reps` timed times; counts allocations of the timed ones.
+Timing time_it(const std::function<void()>& fn, int warmup, int reps) {
+  for (int i = 0; i < warmup; ++i) fn();
+  std::vector<double> ms(static_cast<std::size_t>(reps));
+  const auto allocs_before = allocation_count();
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    ms[std::size_t(i)] =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  Timing t;
+  t.allocations = allocation_count() - allocs_before;
+  std::sort(ms.begin(), ms.end());
+  t.median_ms = ms[ms.size() / 2];
+  t.min_ms = ms.front();
+  return t;
+}
+
+void bench_mlp(int hidden, int depth, int batch, int in, int threads, int reps, double peak) {
+  nn::set_num_threads(threads);
+  nn::MlpSpec spec;
+  spec.input_dim = in;
+  spec.hidden.assign(std::size_t(depth), hidden);
+  spec.output_dim = 1;
+  auto net = nn::make_mlp<float>(spec);
+  std::mt19937_64 rng(1);
+  net.initialize(nn::Init::kOrthogonal, rng);
+  nn::MatrixF x = nn::MatrixF::Random(batch, in);
+  nn::MatrixF g = nn::MatrixF::Ones(batch, 1);
+  const auto t = time_it(
+      [&] {
+        net.zero_grad();
+        net.forward(x);
+        net.backward(g, true, false);
+      },
+      5, reps);
+  // Forward 2*B*in*out per Linear; backward twice that, minus the unneeded dX of layer 0.
+  double flops = 0;
+  for (int i = 0; i < net.num_layers(); ++i)
+    if (net.layer(i).num_parameters()) {
+      const double f = 2.0 * batch * net.layer(i).in_features() * net.layer(i).out_features();
+      flops += i == 0 ? 2 * f : 3 * f;
+    }
+  const double gflops = flops / (t.median_ms * 1e-3) / 1e9;
+  std::printf(
+      "mlp fwd+bwd  hidden %4d x %d  batch %4d  in %3d  threads %d: median %8.3f ms  %6.1f "
+      "GFLOP/s  (%4.0f%% of %.0f peak)  allocations in timed loop: %llu\n",
+      hidden, depth, batch, in, threads, t.median_ms, gflops, 100 * gflops / peak, peak,
+      static_cast<unsigned long long>(t.allocations));
+}
+
+}  // namespace
+
+void add_bench_commands(CLI::App& app) {
+  auto* bench = app.add_subcommand("bench", "Benchmarks of the core's hot loops (medians)");
+  bench->require_subcommand(1);
+
+  auto* nn_cmd = bench->add_subcommand(
+      "nn", "MLP forward+backward GFLOP/s at 1024x2/batch 1024 (2 threads) and 256x2/256 (1)");
+  static int reps = 30;
+  static double peak1 = 225, peak2 = 455;
+  nn_cmd->add_option("--reps", reps, "timed repetitions")->check(CLI::PositiveNumber);
+  nn_cmd->add_option("--peak1", peak1, "one-core FP32 peak, GFLOP/s (performance.md)");
+  nn_cmd->add_option("--peak2", peak2, "two-core FP32 peak, GFLOP/s (performance.md)");
+  nn_cmd->callback([] {
+    std::printf("gemm backend: %s\n", nn::blas_backend().c_str());
+    bench_mlp(1024, 2, 1024, 30, 2, reps, peak2);
+    bench_mlp(1024, 2, 1024, 30, 1, reps, peak1);
+    bench_mlp(256, 2, 256, 30, 1, reps, peak1);
+  });
+}
+
+}  // namespace ntk_sac::cli

@@ -1,0 +1,16 @@
+// Subcommands of the `ntk_sac` tool. Each subsystem adds its own in its own file.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace ntk_sac::cli {
+
+void add_bench_commands(CLI::App& app);  // bench_commands.cpp
+void add_task_commands(CLI::App& app);   // task_commands.cpp: tasks, rollout, render
+
+/// Thrown by a subcommand for a user error: printed as "ntk_sac <command>: <message>", exit 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace ntk_sac::cli

@@ -1,0 +1,138 @@
+#include <cmath>
+
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/nn/init.h"
+#include "ntk_sac/nn/layer.h"
+
+namespace ntk_sac::nn {
+
+// ---- Linear ---------------------------------------------------------------------------------
+
+template <typename T>
+void Linear<T>::bind(T* params, T* grads) {
+  w_ = params;
+  b_ = params + std::size_t(out_) * in_;
+  dw_ = grads;
+  db_ = grads + std::size_t(out_) * in_;
+}
+
+template <typename T>
+void Linear<T>::initialize(Init scheme, std::mt19937_64& rng) {
+  if (scheme == Init::kOrthogonal) {
+    orthogonal_(MatrixMap<T>(w_, out_, in_), rng);
+    VectorMap<T>(b_, out_).setZero();
+  } else {
+    const double bound = 1.0 / std::sqrt(double(in_));
+    uniform_(w_, std::size_t(out_) * in_, -bound, bound, rng);
+    uniform_(b_, std::size_t(out_), -bound, bound, rng);
+  }
+}
+
+template <typename T>
+void Linear<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  out.rowwise() = ConstVectorMap<T>(b_, out_).transpose();
+  gemm<T>(false, true, int(in.rows()), out_, in_, T(1), in.data(), in_, w_, in_, T(1), out.data(),
+          out_);
+}
+
+template <typename T>
+void Linear<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
+                         Matrix<T>* grad_in, bool param_grads) {
+  const int batch = int(in.rows());
+  if (param_grads) {
+    // dW += dY^T X, db += column sums of dY.
+    gemm<T>(true, false, out_, in_, batch, T(1), grad_out.data(), out_, in.data(), in_, T(1), dw_,
+            in_);
+    VectorMap<T>(db_, out_) += grad_out.colwise().sum().transpose();
+  }
+  if (grad_in)
+    gemm<T>(false, false, batch, in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0),
+            grad_in->data(), in_);
+}
+
+// ---- Activations ----------------------------------------------------------------------------
+
+template <typename T>
+void ReLU<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  out = in.cwiseMax(T(0));
+}
+
+template <typename T>
+void ReLU<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
+                       Matrix<T>* grad_in, bool /*param_grads*/) {
+  if (grad_in) *grad_in = (out.array() > T(0)).select(grad_out, T(0));
+}
+
+template <typename T>
+void Tanh<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  out = in.array().tanh();
+}
+
+template <typename T>
+void Tanh<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
+                       Matrix<T>* grad_in, bool /*param_grads*/) {
+  if (grad_in) *grad_in = grad_out.array() * (T(1) - out.array().square());
+}
+
+// ---- LayerNorm ------------------------------------------------------------------------------
+
+template <typename T>
+void LayerNorm<T>::bind(T* params, T* grads) {
+  gamma_ = params;
+  beta_ = params + features_;
+  dgamma_ = grads;
+  dbeta_ = grads + features_;
+}
+
+template <typename T>
+void LayerNorm<T>::initialize(Init /*scheme*/, std::mt19937_64& /*rng*/) {
+  VectorMap<T>(gamma_, features_).setOnes();
+  VectorMap<T>(beta_, features_).setZero();
+}
+
+template <typename T>
+void LayerNorm<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  const auto n = T(features_);
+  rstd_.resize(in.rows());
+  xhat_.resize(in.rows(), in.cols());
+  for (Eigen::Index i = 0; i < in.rows(); ++i) {  // per-row reductions of one sample
+    const T mean = in.row(i).sum() / n;
+    const T var = (in.row(i).array() - mean).square().sum() / n;
+    rstd_[i] = T(1) / std::sqrt(var + eps_);
+    xhat_.row(i) = (in.row(i).array() - mean) * rstd_[i];
+  }
+  out = (xhat_.array().rowwise() * ConstVectorMap<T>(gamma_, features_).transpose().array())
+            .rowwise() +
+        ConstVectorMap<T>(beta_, features_).transpose().array();
+}
+
+template <typename T>
+void LayerNorm<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& /*out*/,
+                            const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads) {
+  if (param_grads) {
+    VectorMap<T>(dgamma_, features_) +=
+        (grad_out.array() * xhat_.array()).colwise().sum().transpose().matrix();
+    VectorMap<T>(dbeta_, features_) += grad_out.colwise().sum().transpose();
+  }
+  if (!grad_in) return;
+  // dx = rstd * (g - mean(g) - xhat * mean(g * xhat)), g = dy * gamma.
+  scratch_ = grad_out.array().rowwise() * ConstVectorMap<T>(gamma_, features_).transpose().array();
+  const auto n = T(features_);
+  for (Eigen::Index i = 0; i < grad_out.rows(); ++i) {
+    const T mean_g = scratch_.row(i).sum() / n;
+    const T mean_gx = scratch_.row(i).dot(xhat_.row(i)) / n;
+    grad_in->row(i) =
+        rstd_[i] * (scratch_.row(i).array() - mean_g - xhat_.row(i).array() * mean_gx);
+  }
+}
+
+template class Linear<float>;
+template class Linear<double>;
+template class ReLU<float>;
+template class ReLU<double>;
+template class Tanh<float>;
+template class Tanh<double>;
+template class LayerNorm<float>;
+template class LayerNorm<double>;
+
+}  // namespace ntk_sac::nn

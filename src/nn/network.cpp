@@ -1,0 +1,147 @@
+#include "ntk_sac/nn/network.h"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "ntk_sac/nn/mlp.h"
+
+namespace ntk_sac::nn {
+
+template <typename T>
+Network<T>::Network(const Network& other) {
+  *this = other;
+}
+
+template <typename T>
+Network<T>& Network<T>::operator=(const Network& other) {
+  if (this == &other) return *this;
+  layers_.clear();
+  names_.clear();
+  size_ = 0;
+  for (int i = 0; i < other.num_layers(); ++i) add(other.layers_[i]->clone(), other.names_[i]);
+  parameters() = other.parameters();
+  return *this;
+}
+
+template <typename T>
+void Network<T>::add(std::unique_ptr<Layer<T>> layer, std::string name) {
+  if (!layers_.empty() && layer->in_features() != out_features())
+    throw std::invalid_argument("Network::add: layer " + layer->type() + " takes " +
+                                std::to_string(layer->in_features()) + " features, previous gives " +
+                                std::to_string(out_features()));
+  if (name.empty()) name = std::to_string(layers_.size());
+  const Vector<T> old = parameters();
+  size_ += layer->num_parameters();
+  layers_.push_back(std::move(layer));
+  names_.push_back(std::move(name));
+  own_params_ = Vector<T>::Zero(Eigen::Index(size_));
+  own_grads_ = Vector<T>::Zero(Eigen::Index(size_));
+  own_params_.head(old.size()) = old;
+  params_ = own_params_.data();
+  grads_ = own_grads_.data();
+  rebind_layers();
+  acts_.resize(layers_.size() + 1);
+  grads_acts_.resize(layers_.size() + 1);
+}
+
+template <typename T>
+void Network<T>::bind(T* params, T* grads) {
+  VectorMap<T>(params, size_) = parameters();
+  VectorMap<T>(grads, size_).setZero();
+  params_ = params;
+  grads_ = grads;
+  own_params_.resize(0);
+  own_grads_.resize(0);
+  rebind_layers();
+}
+
+template <typename T>
+void Network<T>::rebind_layers() {
+  std::size_t offset = 0;
+  for (auto& layer : layers_) {
+    layer->bind(params_ + offset, grads_ + offset);
+    offset += layer->num_parameters();
+  }
+}
+
+template <typename T>
+void Network<T>::initialize(Init scheme, std::mt19937_64& rng) {
+  for (auto& layer : layers_) layer->initialize(scheme, rng);
+}
+
+template <typename T>
+const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
+  if (layers_.empty()) throw std::logic_error("Network::forward: no layers");
+  if (x.cols() != in_features())
+    throw std::invalid_argument("Network::forward: input has " + std::to_string(x.cols()) +
+                                " features, network takes " + std::to_string(in_features()));
+  acts_[0] = x;
+  for (std::size_t i = 0; i < layers_.size(); ++i) {
+    acts_[i + 1].resize(x.rows(), layers_[i]->out_features());
+    layers_[i]->forward(acts_[i], acts_[i + 1]);
+  }
+  return acts_.back();
+}
+
+template <typename T>
+void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool input_grad) {
+  if (grad_output.rows() != acts_.back().rows() || grad_output.cols() != out_features())
+    throw std::invalid_argument("Network::backward: gradient is " +
+                                std::to_string(grad_output.rows()) + "x" +
+                                std::to_string(grad_output.cols()) + ", output is " +
+                                std::to_string(acts_.back().rows()) + "x" +
+                                std::to_string(out_features()));
+  grads_acts_.back() = grad_output;
+  for (int i = num_layers() - 1; i >= 0; --i) {
+    Matrix<T>* grad_in = nullptr;
+    if (i > 0 || input_grad) {
+      grads_acts_[i].resize(acts_[i].rows(), acts_[i].cols());
+      grad_in = &grads_acts_[i];
+    }
+    layers_[i]->backward(acts_[i], acts_[i + 1], grads_acts_[i + 1], grad_in, param_grads);
+  }
+}
+
+template <typename T>
+std::vector<NamedParameter> Network<T>::named_parameters(const std::string& prefix) const {
+  std::vector<NamedParameter> out;
+  std::size_t offset = 0;
+  for (int i = 0; i < num_layers(); ++i)
+    for (const auto& p : layers_[i]->parameter_shapes()) {
+      out.push_back({prefix + names_[i] + "." + p.name, p.shape, offset, p.size()});
+      offset += p.size();
+    }
+  return out;
+}
+
+template <typename T>
+std::string Network<T>::describe() const {
+  std::ostringstream s;
+  for (int i = 0; i < num_layers(); ++i) {
+    const auto& l = *layers_[i];
+    if (i) s << ' ';
+    s << l.type();
+    if (l.num_parameters()) s << '(' << l.in_features() << ',' << l.out_features() << ')';
+  }
+  return s.str();
+}
+
+template <typename T>
+ParameterGroup<T>::ParameterGroup(const std::vector<Network<T>*>& networks) {
+  std::size_t total = 0;
+  for (auto* n : networks) total += n->num_parameters();
+  params_ = Vector<T>::Zero(Eigen::Index(total));
+  grads_ = Vector<T>::Zero(Eigen::Index(total));
+  std::size_t offset = 0;
+  for (auto* n : networks) {
+    n->bind(params_.data() + offset, grads_.data() + offset);
+    offset += n->num_parameters();
+  }
+}
+
+template class Network<float>;
+template class Network<double>;
+template class ParameterGroup<float>;
+template class ParameterGroup<double>;
+
+}  // namespace ntk_sac::nn

@@ -1,0 +1,191 @@
+// Backpropagation against central finite differences, in double precision.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "ntk_sac/nn/init.h"
+#include "ntk_sac/nn/mlp.h"
+
+namespace ntk_sac::nn {
+namespace {
+
+// L(theta, x) = sum_ij W_ij * net(x)_ij with a fixed random W, so every output counts differently.
+double loss(Network<double>& net, const MatrixD& x, const MatrixD& w) {
+  return (net.forward(x).array() * w.array()).sum();
+}
+
+void check_gradients(Network<double>& net, int batch, double tol) {
+  std::mt19937_64 rng(7);
+  net.initialize(Init::kPyTorchDefault, rng);
+  // Perturbed so LayerNorm's gain and bias are not at their trivial initial values.
+  net.parameters() += 0.1 * VectorD::Random(Eigen::Index(net.num_parameters()));
+  MatrixD x = MatrixD::Random(batch, net.in_features());
+  MatrixD w = MatrixD::Random(batch, net.out_features());
+  net.zero_grad();
+  net.forward(x);
+  net.backward(w, true, true);
+  const VectorD analytic = net.gradients();
+  const MatrixD analytic_input = net.input_gradient();
+
+  const double h = 1e-6;
+  auto theta = net.parameters();
+  double worst = 0;
+  for (Eigen::Index i = 0; i < theta.size(); ++i) {
+    const double saved = theta[i];
+    theta[i] = saved + h;
+    const double up = loss(net, x, w);
+    theta[i] = saved - h;
+    const double down = loss(net, x, w);
+    theta[i] = saved;
+    const double numeric = (up - down) / (2 * h);
+    worst = std::max(worst, std::abs(numeric - analytic[i]) / std::max(1.0, std::abs(numeric)));
+  }
+  EXPECT_LT(worst, tol) << net.describe();
+
+  double worst_input = 0;
+  for (Eigen::Index r = 0; r < x.rows(); ++r)
+    for (Eigen::Index c = 0; c < x.cols(); ++c) {
+      MatrixD xp = x, xm = x;
+      xp(r, c) += h;
+      xm(r, c) -= h;
+      const double numeric = (loss(net, xp, w) - loss(net, xm, w)) / (2 * h);
+      worst_input = std::max(worst_input, std::abs(numeric - analytic_input(r, c)) /
+                                              std::max(1.0, std::abs(numeric)));
+    }
+  EXPECT_LT(worst_input, tol) << net.describe();
+}
+
+TEST(Gradients, ReluMlp) {
+  auto net = make_mlp<double>({5, {7, 6}, 3, ActivationKind::kReLU});
+  check_gradients(net, 4, 1e-7);
+}
+
+TEST(Gradients, TanhMlp) {
+  auto net = make_mlp<double>({5, {7, 6}, 2, ActivationKind::kTanh});
+  check_gradients(net, 4, 1e-7);
+}
+
+TEST(Gradients, LayerNormMlp) {
+  MlpSpec spec{4, {6, 5}, 2, ActivationKind::kTanh, true};
+  auto net = make_mlp<double>(spec);
+  ASSERT_NE(net.describe().find("layer_norm"), std::string::npos);
+  check_gradients(net, 3, 1e-6);
+}
+
+TEST(Gradients, BackwardAccumulatesUntilZeroed) {
+  auto net = make_mlp<double>({3, {4}, 1, ActivationKind::kReLU});
+  std::mt19937_64 rng(1);
+  net.initialize(Init::kOrthogonal, rng);
+  MatrixD x = MatrixD::Random(2, 3), g = MatrixD::Ones(2, 1);
+  net.zero_grad();
+  net.forward(x);
+  net.backward(g);
+  const VectorD once = net.gradients();
+  net.forward(x);
+  net.backward(g);
+  EXPECT_TRUE(net.gradients().isApprox(2 * once));
+  net.zero_grad();
+  EXPECT_EQ(net.gradients().squaredNorm(), 0.0);
+}
+
+TEST(Gradients, PerSampleWeightsAreRowsOfTheOutputGradient) {
+  // backward with weights w equals the sum over samples of w_i * grad Q(x_i).
+  auto net = make_mlp<double>({3, {5, 4}, 1, ActivationKind::kTanh});
+  std::mt19937_64 rng(2);
+  net.initialize(Init::kPyTorchDefault, rng);
+  MatrixD x = MatrixD::Random(3, 3);
+  MatrixD w(3, 1);
+  w << 0.5, -2.0, 3.0;
+  net.zero_grad();
+  net.forward(x);
+  net.backward(w);
+  const VectorD batched = net.gradients();
+  VectorD summed = VectorD::Zero(batched.size());
+  for (int i = 0; i < 3; ++i) {
+    net.zero_grad();
+    net.forward(x.row(i));
+    net.backward(MatrixD::Ones(1, 1));
+    summed += w(i, 0) * net.gradients();
+  }
+  EXPECT_TRUE(batched.isApprox(summed, 1e-12));
+}
+
+TEST(Network, ParametersAreOneContiguousBufferInTorchOrder) {
+  auto net = make_mlp<float>({30, {256, 256}, 1, ActivationKind::kReLU});
+  const auto named = net.named_parameters("Q1.");
+  ASSERT_EQ(named.size(), 6u);
+  EXPECT_EQ(named[0].name, "Q1.0.weight");
+  EXPECT_EQ(named[0].shape, (std::vector<std::int64_t>{256, 30}));
+  EXPECT_EQ(named[1].name, "Q1.0.bias");
+  EXPECT_EQ(named[2].name, "Q1.2.weight");
+  EXPECT_EQ(named[4].name, "Q1.4.weight");
+  EXPECT_EQ(named[5].shape, (std::vector<std::int64_t>{1}));
+  std::size_t expected_offset = 0;
+  for (const auto& p : named) {
+    EXPECT_EQ(p.offset, expected_offset);
+    expected_offset += p.size;
+  }
+  EXPECT_EQ(expected_offset, net.num_parameters());
+  EXPECT_EQ(net.num_parameters(), std::size_t(30 * 256 + 256 + 256 * 256 + 256 + 256 + 1));
+}
+
+TEST(Network, ParameterGroupSharesOneBufferAndKeepsValues) {
+  auto q1 = make_mlp<float>({4, {8}, 1, ActivationKind::kReLU});
+  auto q2 = make_mlp<float>({4, {8}, 1, ActivationKind::kReLU});
+  std::mt19937_64 rng(5);
+  q1.initialize(Init::kOrthogonal, rng);
+  q2.initialize(Init::kOrthogonal, rng);
+  const VectorF p1 = q1.parameters(), p2 = q2.parameters();
+  MatrixF x = MatrixF::Random(3, 4);
+  const MatrixF y1 = q1.forward(x);
+  ParameterGroup<float> group({&q1, &q2});
+  ASSERT_EQ(group.size(), q1.num_parameters() + q2.num_parameters());
+  EXPECT_EQ(group.parameters().head(p1.size()), p1);
+  EXPECT_EQ(group.parameters().tail(p2.size()), p2);
+  EXPECT_EQ(q1.forward(x), y1);
+  group.parameters().setZero();  // one vector operation reaches both networks
+  EXPECT_EQ(q2.parameters().squaredNorm(), 0.f);
+  q1.forward(x);
+  q1.backward(MatrixF::Ones(3, 1));
+  EXPECT_GT(group.gradients().head(p1.size()).squaredNorm(), 0.f);
+  EXPECT_EQ(group.gradients().tail(p2.size()).squaredNorm(), 0.f);
+}
+
+TEST(Network, RejectsWrongInputWidth) {
+  auto net = make_mlp<float>({4, {8}, 1, ActivationKind::kReLU});
+  MatrixF x = MatrixF::Zero(2, 5);
+  EXPECT_THROW(net.forward(x), std::invalid_argument);
+}
+
+TEST(Init, OrthogonalHasOrthonormalRowsOrColumns) {
+  std::mt19937_64 rng(11);
+  MatrixF tall(12, 5), wide(5, 12);
+  orthogonal_(MatrixMap<float>(tall.data(), 12, 5), rng);
+  orthogonal_(MatrixMap<float>(wide.data(), 5, 12), rng);
+  EXPECT_TRUE((tall.transpose() * tall).isApprox(MatrixF::Identity(5, 5), 1e-5f));
+  EXPECT_TRUE((wide * wide.transpose()).isApprox(MatrixF::Identity(5, 5), 1e-5f));
+}
+
+TEST(Init, PyTorchDefaultLinearBounds) {
+  auto net = make_mlp<double>({16, {64}, 4, ActivationKind::kReLU});
+  std::mt19937_64 rng(13);
+  net.initialize(Init::kPyTorchDefault, rng);
+  for (const auto& p : net.named_parameters()) {
+    const double fan_in = p.name.rfind("0.", 0) == 0 ? 16 : 64;
+    const auto values = net.parameters().segment(Eigen::Index(p.offset), Eigen::Index(p.size));
+    EXPECT_LE(values.cwiseAbs().maxCoeff(), 1 / std::sqrt(fan_in)) << p.name;
+    EXPECT_GT(values.cwiseAbs().maxCoeff(), 0.8 / std::sqrt(fan_in)) << p.name;
+  }
+}
+
+TEST(Mlp, ParsesWidthsAndActivations) {
+  EXPECT_EQ(parse_widths("1024,1024"), (std::vector<int>{1024, 1024}));
+  EXPECT_THROW(parse_widths("256,,256"), std::invalid_argument);
+  EXPECT_THROW(parse_widths("256,x"), std::invalid_argument);
+  EXPECT_THROW(parse_widths("-3"), std::invalid_argument);
+  EXPECT_EQ(parse_activation("tanh"), ActivationKind::kTanh);
+  EXPECT_THROW(parse_activation("gelu"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace ntk_sac::nn
