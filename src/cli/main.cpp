@@ -9,6 +9,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   ntk_sac::cli::add_bench_commands(app);
   ntk_sac::cli::add_task_commands(app);
+  ntk_sac::cli::add_train_commands(app);
+  ntk_sac::cli::add_pretrain_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,154 @@
+// SAC update step (critic, actor, temperature, target) on a fixed batch, as
+// ../shared/bench/pytorch_sac_update.py times PyTorch's; compare side by side in one run:
+//   bench_sac --benchmark_filter=Update; pytorch_anchor.sh 1024 1024 2; pytorch_anchor.sh 256 256 1
+// Shapes are walker's (obs 24, action 6). Counters: heap allocations per iteration (must be 0).
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <random>
+
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/sac/agent.h"
+
+// Every heap allocation of the process, Eigen's (malloc) included: malloc, calloc and realloc
+// are interposed and forwarded to glibc's own.
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+namespace {
+std::atomic<std::uint64_t> g_allocations{0};
+}  // namespace
+extern "C" void* malloc(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+extern "C" void* calloc(std::size_t n, std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+extern "C" void* realloc(void* p, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+
+namespace ntk_sac::sac {
+namespace {
+
+constexpr int kObs = 24, kAct = 6;
+
+struct Fixture {
+  Fixture(int hidden, int batch, bool parallel) {
+    SacConfig c;
+    c.hidden = {hidden, hidden};
+    c.batch_size = batch;
+    c.replay_capacity = 20000;
+    c.num_seed_steps = 0;
+    c.parallel_critics = parallel;
+    agent = std::make_unique<SacAgent>(kObs, kAct, c, 1, 1000);
+    b.resize(batch, kObs, kAct);
+    std::mt19937_64 rng(2);
+    std::normal_distribution<float> n01;
+    for (auto* m : {&b.obs, &b.next_obs, &b.reward})
+      for (int i = 0; i < m->size(); ++i) m->data()[i] = n01(rng);
+    for (int i = 0; i < b.action.size(); ++i) b.action.data()[i] = std::tanh(n01(rng));
+    b.not_done.setOnes();
+    next_eps.resize(batch, kAct);
+    eps.resize(batch, kAct);
+    // A replay buffer with episodes of 1000 steps, for the sampled variant.
+    std::vector<float> o(kObs), o2(kObs), a(kAct);
+    for (int t = 0; t < 20000; ++t) {
+      for (auto& v : o2) v = n01(rng);
+      for (auto& v : a) v = std::tanh(n01(rng));
+      agent->observe(o.data(), a.data(), 1.f, o2.data(), false);
+      o = o2;
+    }
+  }
+  void step(std::int64_t t) {
+    fill_normal(next_eps.data(), std::size_t(next_eps.size()), rng);
+    fill_normal(eps.data(), std::size_t(eps.size()), rng);
+    agent->update_on(b, next_eps, eps, t, stats);
+  }
+  std::unique_ptr<SacAgent> agent;
+  Batch b;
+  nn::MatrixF next_eps, eps;
+  Rng rng{3};
+  UpdateStats stats;
+};
+
+void report_allocations(benchmark::State& state, std::uint64_t before) {
+  state.counters["allocs_per_iter"] =
+      benchmark::Counter(double(g_allocations.load() - before), benchmark::Counter::kAvgIterations);
+}
+
+// Args: hidden, batch, threads, parallel critics (0/1).
+void BM_Update(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
+  std::int64_t t = 0;
+  for (int i = 0; i < 3; ++i) f.step(t++);  // warm-up: buffers sized
+  const auto before = g_allocations.load();
+  for (auto _ : state) f.step(t++);
+  report_allocations(state, before);
+}
+
+// The same with the batch sampled from the replay buffer, as in training.
+void BM_UpdateSampled(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
+  std::int64_t t = 0;
+  for (int i = 0; i < 3; ++i) f.agent->update(t++);
+  const auto before = g_allocations.load();
+  for (auto _ : state) f.agent->update(t++);
+  report_allocations(state, before);
+}
+
+void BM_CriticGradients(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
+  f.step(0);
+  for (auto _ : state) f.agent->compute_critic_gradients(f.b, f.next_eps, f.stats);
+}
+
+void BM_ActorGradients(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
+  f.step(0);
+  for (auto _ : state) f.agent->compute_actor_gradients(f.b, f.eps, f.stats);
+}
+
+void BM_TargetUpdate(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), false);
+  for (auto _ : state) f.agent->soft_update_target();
+}
+
+void BM_Act(benchmark::State& state) {
+  nn::set_num_threads(1);
+  Fixture f(int(state.range(0)), 16, false);
+  std::vector<float> obs(kObs, 0.1f), action(kAct);
+  for (auto _ : state) f.agent->act(obs.data(), false, action.data());
+}
+
+void shapes(benchmark::internal::Benchmark* b) {
+  b->Args({1024, 1024, 2, 0})->Args({1024, 1024, 2, 1})->Args({256, 256, 1, 0});
+  b->Args({256, 256, 2, 1})->Args({256, 256, 2, 0});
+  b->ArgNames({"hidden", "batch", "threads", "parallel"})->Unit(benchmark::kMillisecond);
+  b->Repetitions(5)->ReportAggregatesOnly(true)->UseRealTime();
+}
+
+BENCHMARK(BM_Update)->Apply(shapes);
+BENCHMARK(BM_UpdateSampled)->Apply(shapes);
+BENCHMARK(BM_CriticGradients)->Apply(shapes);
+BENCHMARK(BM_ActorGradients)->Apply(shapes);
+BENCHMARK(BM_TargetUpdate)
+    ->Args({1024, 1024, 2, 0})
+    ->Args({256, 256, 1, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Act)->Arg(1024)->Arg(256)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace ntk_sac::sac
+
+BENCHMARK_MAIN();

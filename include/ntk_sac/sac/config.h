@@ -1,0 +1,72 @@
+// Settings of the SAC agent and of the in-process trainer. Every default is pytorch_sac's
+// (config/agent/sac.yaml, config/train.yaml; ../shared/reference/facts.md section 1).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "ntk_sac/nn/mlp.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace ntk_sac::sac {
+
+struct SacConfig {
+  // Networks: actor and critic share widths and activation, as pytorch_sac's hidden_dim/depth.
+  std::vector<int> hidden{1024, 1024};
+  nn::ActivationKind activation = nn::ActivationKind::kReLU;
+  double log_std_min = -5, log_std_max = 2;
+
+  int batch_size = 1024;
+  double discount = 0.99;
+  double init_temperature = 0.1;
+  bool learnable_temperature = true;
+  /// Target entropy; NaN (the default) means -|A|.
+  double target_entropy = std::numeric_limits<double>::quiet_NaN();
+  double actor_lr = 1e-4, critic_lr = 1e-4, alpha_lr = 1e-4;
+  double actor_beta1 = 0.9, actor_beta2 = 0.999;
+  double critic_beta1 = 0.9, critic_beta2 = 0.999;
+  double alpha_beta1 = 0.9, alpha_beta2 = 0.999;
+  double critic_tau = 0.005;
+  int actor_update_frequency = 1;
+  int critic_target_update_frequency = 2;
+
+  std::int64_t replay_capacity = 1000000;  ///< transitions
+  std::int64_t num_seed_steps = 5000;      ///< uniform random actions, no updates
+
+  /// Runs the two critics' forward/backward concurrently, one thread each (for small networks,
+  /// where one-thread GEMMs on two cores beat two-thread GEMMs; see docs/sac.md).
+  bool parallel_critics = false;
+
+  /// Throws std::invalid_argument naming the first bad setting.
+  void validate() const;
+};
+
+struct TrainConfig {
+  std::string task;
+  int action_repeat = 1;
+  std::int64_t steps = 1000000;
+  std::uint64_t seed = 1;
+  std::string out;
+  std::string critic_init;  ///< pretrained double critic (safetensors), empty: random init
+  std::int64_t eval_every = 10000;
+  int eval_episodes = 10;
+  std::int64_t checkpoint_every = 10000;
+  std::int64_t log_every = 1000;
+  double progress_seconds = 10;
+  int threads = 0;  ///< 0: automatic (2 for networks of width >= 512, else 1)
+  SacConfig sac;
+
+  void validate() const;
+  int resolved_threads() const;
+};
+
+/// YAML of every setting (config.yaml of a run) and back; unknown keys are an error.
+std::string to_yaml(const TrainConfig& config);
+TrainConfig train_config_from_yaml(const std::string& text);
+
+}  // namespace ntk_sac::sac

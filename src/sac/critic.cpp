@@ -1,0 +1,146 @@
+#include "ntk_sac/sac/critic.h"
+
+#include <stdexcept>
+
+namespace ntk_sac::sac {
+
+nn::MlpSpec CriticSpec::mlp() const {
+  nn::MlpSpec m;
+  m.input_dim = obs_dim + action_dim;
+  m.hidden = hidden;
+  m.output_dim = 1;
+  m.activation = activation;
+  return m;
+}
+
+std::string CriticSpec::describe() const {
+  return "obs " + std::to_string(obs_dim) + ", action " + std::to_string(action_dim) + ", hidden " +
+         nn::format_widths(hidden) + ", " + nn::to_string(activation);
+}
+
+DoubleQCritic::DoubleQCritic(const CriticSpec& spec)
+    : spec_(spec), q1_(nn::make_mlp<float>(spec.mlp())), q2_(nn::make_mlp<float>(spec.mlp())) {
+  group_ =
+      std::make_unique<nn::ParameterGroup<float>>(std::vector<nn::Network<float>*>{&q1_, &q2_});
+}
+
+DoubleQCritic::DoubleQCritic(const DoubleQCritic& other)
+    : spec_(other.spec_), q1_(other.q1_), q2_(other.q2_) {
+  group_ =
+      std::make_unique<nn::ParameterGroup<float>>(std::vector<nn::Network<float>*>{&q1_, &q2_});
+}
+
+void DoubleQCritic::initialize(std::mt19937_64& rng) {
+  q1_.initialize(nn::Init::kOrthogonal, rng);
+  q2_.initialize(nn::Init::kOrthogonal, rng);
+}
+
+void DoubleQCritic::add_to(nn::SafeTensors& st, const std::string& prefix) const {
+  st.add_network(q1_, prefix + "Q1.");
+  st.add_network(q2_, prefix + "Q2.");
+}
+
+void DoubleQCritic::read_from(const nn::SafeTensors& st, const std::string& prefix) {
+  st.read_network(q1_, prefix + "Q1.");
+  st.read_network(q2_, prefix + "Q2.");
+}
+
+std::map<std::string, std::string> critic_metadata(const CriticSpec& spec) {
+  return {{"format", "ntk_sac.double_q_critic"},
+          {"obs_dim", std::to_string(spec.obs_dim)},
+          {"action_dim", std::to_string(spec.action_dim)},
+          {"hidden", nn::format_widths(spec.hidden)},
+          {"activation", nn::to_string(spec.activation)}};
+}
+
+CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
+  CriticSpec spec;
+  auto integer = [&](const char* key) {
+    const std::string& text = st.meta(key);
+    std::size_t used = 0;
+    int v = 0;
+    try {
+      v = std::stoi(text, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != text.size() || v <= 0)
+      throw nn::CheckpointError(st.source + ": metadata '" + key + "' is '" + text +
+                                "', not a positive integer");
+    return v;
+  };
+  spec.obs_dim = integer("obs_dim");
+  spec.action_dim = integer("action_dim");
+  try {
+    spec.hidden = nn::parse_widths(st.meta("hidden"));
+    spec.activation = nn::parse_activation(st.meta("activation"));
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(st.source + ": " + e.what());
+  }
+  return spec;
+}
+
+namespace {
+
+template <typename T>
+void write_critic(const std::string& path, const CriticSpec& spec, const nn::Network<T>& q1,
+                  const nn::Network<T>& q2, const std::map<std::string, std::string>& extra) {
+  nn::SafeTensors st;
+  st.metadata = extra;
+  for (const auto& [k, v] : critic_metadata(spec)) st.metadata[k] = v;
+  // F32 on disk whatever the training precision: convert through float networks.
+  nn::Network<float> f1 = nn::make_mlp<float>(spec.mlp()), f2 = nn::make_mlp<float>(spec.mlp());
+  if (f1.num_parameters() != q1.num_parameters() || f2.num_parameters() != q2.num_parameters())
+    throw std::invalid_argument("save_critic: networks do not match " + spec.describe());
+  f1.copy_parameters_from(q1);
+  f2.copy_parameters_from(q2);
+  st.add_network(f1, "Q1.");
+  st.add_network(f2, "Q2.");
+  nn::save_safetensors(path, st);
+}
+
+}  // namespace
+
+void save_critic(const std::string& path, const DoubleQCritic& critic,
+                 const std::map<std::string, std::string>& extra) {
+  write_critic(path, critic.spec(), critic.q1(), critic.q2(), extra);
+}
+void save_critic(const std::string& path, const CriticSpec& spec, const nn::Network<float>& q1,
+                 const nn::Network<float>& q2, const std::map<std::string, std::string>& extra) {
+  write_critic(path, spec, q1, q2, extra);
+}
+void save_critic(const std::string& path, const CriticSpec& spec, const nn::Network<double>& q1,
+                 const nn::Network<double>& q2, const std::map<std::string, std::string>& extra) {
+  write_critic(path, spec, q1, q2, extra);
+}
+
+DoubleQCritic load_critic(const std::string& path) {
+  const nn::SafeTensors st = nn::load_safetensors(path);
+  DoubleQCritic critic(critic_spec_from_metadata(st));
+  critic.read_from(st);
+  return critic;
+}
+
+namespace {
+void check_spec(const nn::SafeTensors& st, const CriticSpec& expected) {
+  const CriticSpec found = critic_spec_from_metadata(st);
+  if (found != expected)
+    throw nn::CheckpointError(st.source + ": critic is " + found.describe() + "; this run needs " +
+                              expected.describe());
+}
+}  // namespace
+
+void load_critic(const std::string& path, DoubleQCritic& critic) {
+  const nn::SafeTensors st = nn::load_safetensors(path);
+  check_spec(st, critic.spec());
+  critic.read_from(st);
+}
+
+void check_critic_file(const std::string& path, const CriticSpec& expected) {
+  const nn::SafeTensors st = nn::load_safetensors(path);
+  check_spec(st, expected);
+  DoubleQCritic probe(expected);  // names and shapes of every tensor, too
+  probe.read_from(st);
+}
+
+}  // namespace ntk_sac::sac
