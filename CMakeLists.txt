@@ -18,8 +18,8 @@ if(NTK_SAC_NATIVE)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp rosbag std_msgs std_srvs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs
-  message_generation)
+  geometry_msgs message_generation rosbag rosgraph_msgs roscpp sensor_msgs std_msgs std_srvs
+  tf2_msgs tf2_ros)
 find_package(Eigen3 REQUIRED)
 find_package(mujoco REQUIRED)
 find_package(OpenMP REQUIRED)
@@ -29,106 +29,134 @@ find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_library(EGL_LIBRARY EGL REQUIRED)
 
-add_message_files(FILES Transition.msg)
+add_message_files(FILES
+  Action.msg EpisodeStats.msg NtkMetrics.msg Observation.msg PretrainProgress.msg TaskInfo.msg
+  TrainStats.msg Transition.msg)
+add_service_files(FILES
+  GetTaskInfo.srv LoadCritic.srv PretrainCritic.srv Reset.srv SaveCheckpoint.srv)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain
-  CATKIN_DEPENDS message_runtime roscpp rosbag std_msgs std_srvs sensor_msgs geometry_msgs
-                 rosgraph_msgs tf2_ros tf2_msgs
+  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_bag ntk_sac_ros
+  CATKIN_DEPENDS geometry_msgs message_runtime rosbag rosgraph_msgs roscpp sensor_msgs std_msgs
+                 std_srvs tf2_msgs tf2_ros
   DEPENDS EIGEN3)
 
 # ---------------------------------------------------------------------------------------------
-# ROS-free core: one library per subsystem (neural networks, tasks, SAC, pretraining/NTK).
+# The ROS-free core: one library per subsystem. Each depends only on those before it.
 # ---------------------------------------------------------------------------------------------
-set(NTK_SAC_MODEL_DIR "${PROJECT_SOURCE_DIR}/models")
+include_directories(include)
+# The core libraries include no ROS header; the ROS include path is global only so that the bag
+# library and the nodes do not export it.
+include_directories(SYSTEM ${EIGEN3_INCLUDE_DIR} ${catkin_INCLUDE_DIRS})
+set(share_dir "${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}")
 
-# ntk_sac_add_core(<subsystem> <public link dependencies>...): src/<subsystem>/*.cpp as a library.
-function(ntk_sac_add_core subsystem)
-  file(GLOB sources CONFIGURE_DEPENDS src/${subsystem}/*.cpp)
-  if(sources)
-    add_library(ntk_sac_${subsystem} ${sources})
-    target_include_directories(ntk_sac_${subsystem} PUBLIC include)
-    target_include_directories(ntk_sac_${subsystem} SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
-    target_link_libraries(ntk_sac_${subsystem} PUBLIC ${ARGN})
-  endif()
-endfunction()
+# Neural networks: layers over one parameter buffer, optimisers, checkpoints.
+file(GLOB nn_sources CONFIGURE_DEPENDS src/nn/*.cpp)
+add_library(ntk_sac_nn ${nn_sources})
+target_link_libraries(ntk_sac_nn PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+  ${CMAKE_DL_LIBS})
 
-ntk_sac_add_core(nn OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
-ntk_sac_add_core(tasks mujoco::mujoco ${EGL_LIBRARY} PNG::PNG)
-ntk_sac_add_core(sac ntk_sac_nn ntk_sac_tasks yaml-cpp)
-ntk_sac_add_core(pretrain ntk_sac_nn ntk_sac_sac PNG::PNG)
-if(TARGET ntk_sac_tasks)
-  target_compile_definitions(ntk_sac_tasks PRIVATE NTK_SAC_MODEL_DIR="${NTK_SAC_MODEL_DIR}"
-    NTK_SAC_INSTALL_MODEL_DIR="${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/models")
-endif()
-set(core_libraries)
-foreach(subsystem nn tasks sac pretrain)
-  if(TARGET ntk_sac_${subsystem})
-    list(APPEND core_libraries ntk_sac_${subsystem})
-  endif()
-endforeach()
+# Tasks: DeepMind Control tasks in MuJoCo 2.2, headless rendering.
+file(GLOB tasks_sources CONFIGURE_DEPENDS src/tasks/*.cpp)
+add_library(ntk_sac_tasks ${tasks_sources})
+target_link_libraries(ntk_sac_tasks PUBLIC mujoco::mujoco ${EGL_LIBRARY} PNG::PNG)
+target_compile_definitions(ntk_sac_tasks PRIVATE
+  NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
+  NTK_SAC_INSTALL_MODEL_DIR="${share_dir}/models")
+
+# SAC: agent, replay buffer, in-process trainer.
+file(GLOB sac_sources CONFIGURE_DEPENDS src/sac/*.cpp)
+add_library(ntk_sac_sac ${sac_sources})
+target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_nn ntk_sac_tasks yaml-cpp)
+
+# Pretraining (Algorithm 1) and the NTK toolkit.
+file(GLOB pretrain_sources CONFIGURE_DEPENDS src/pretrain/*.cpp)
+add_library(ntk_sac_pretrain ${pretrain_sources})
+target_link_libraries(ntk_sac_pretrain PUBLIC ntk_sac_sac)
+target_compile_definitions(ntk_sac_pretrain PRIVATE
+  NTK_SAC_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  NTK_SAC_INSTALL_CONFIG_DIR="${share_dir}/config")
 
 # ---------------------------------------------------------------------------------------------
-# Experience as rosbag files of ntk_sac/Transition (rosbag's C++ API needs no master).
+# Experience as rosbags of ntk_sac/Transition (rosbag's C++ API needs no master).
 # ---------------------------------------------------------------------------------------------
-file(GLOB BAG_SOURCES CONFIGURE_DEPENDS src/bag/*.cpp)
-if(BAG_SOURCES)
-  add_library(ntk_sac_bag ${BAG_SOURCES})
-  target_include_directories(ntk_sac_bag PUBLIC include ${catkin_INCLUDE_DIRS})
-  target_link_libraries(ntk_sac_bag PUBLIC ${core_libraries} ${catkin_LIBRARIES})
-  add_dependencies(ntk_sac_bag ${PROJECT_NAME}_generate_messages_cpp)
-endif()
+file(GLOB bag_sources CONFIGURE_DEPENDS src/bag/*.cpp)
+add_library(ntk_sac_bag ${bag_sources})
+target_link_libraries(ntk_sac_bag PUBLIC ntk_sac_pretrain ${catkin_LIBRARIES})
+add_dependencies(ntk_sac_bag ${PROJECT_NAME}_generate_messages_cpp)
 
 # ---------------------------------------------------------------------------------------------
 # The `ntk_sac` command-line tool: the same core, in batch, without a ROS master.
 # ---------------------------------------------------------------------------------------------
-file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(ntk_sac_cli ${CLI_SOURCES})
+file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
+add_executable(ntk_sac_cli ${cli_sources})
 set_target_properties(ntk_sac_cli PROPERTIES OUTPUT_NAME ntk_sac)
-target_link_libraries(ntk_sac_cli ${core_libraries} CLI11::CLI11)
-if(TARGET ntk_sac_bag)
-  target_link_libraries(ntk_sac_cli ntk_sac_bag)
-  target_compile_definitions(ntk_sac_cli PRIVATE NTK_SAC_HAVE_BAG=1)
-endif()
+target_link_libraries(ntk_sac_cli ntk_sac_bag CLI11::CLI11)
+target_compile_definitions(ntk_sac_cli PRIVATE NTK_SAC_HAVE_BAG=1)
 
 # ---------------------------------------------------------------------------------------------
-# Tests: one gtest binary per subsystem (no master), rostests for graph behaviour.
+# ROS nodes: wrapper classes in src/ros/ (ntk_sac_ros), five-line mains in src/nodes/.
+# ---------------------------------------------------------------------------------------------
+file(GLOB ros_sources CONFIGURE_DEPENDS src/ros/*.cpp)
+add_library(ntk_sac_ros ${ros_sources})
+target_link_libraries(ntk_sac_ros PUBLIC ntk_sac_bag)
+add_dependencies(ntk_sac_ros ${PROJECT_NAME}_generate_messages_cpp)
+
+set(nodes agent_node experiment_node pretrain_node random_agent sim_node)
+foreach(node ${nodes})
+  add_executable(ntk_sac_${node} src/nodes/${node}.cpp)
+  set_target_properties(ntk_sac_${node} PROPERTIES OUTPUT_NAME ${node})
+  target_link_libraries(ntk_sac_${node} ntk_sac_ros)
+endforeach()
+
+# ---------------------------------------------------------------------------------------------
+# Tests: one gtest binary per subsystem (no master); rostests for graph behaviour; benchmarks.
 # ---------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
   foreach(subsystem nn tasks sac pretrain bag)
     file(GLOB test_sources CONFIGURE_DEPENDS test/${subsystem}/*.cpp)
-    if(test_sources AND TARGET ntk_sac_${subsystem})
-      catkin_add_gtest(test_${subsystem} ${test_sources} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-      target_include_directories(test_${subsystem} PRIVATE test)
-      target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ${GTEST_MAIN_LIBRARIES})
-    endif()
+    catkin_add_gtest(test_${subsystem} ${test_sources}
+      WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    target_include_directories(test_${subsystem} PRIVATE test)
+    target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ${GTEST_MAIN_LIBRARIES})
   endforeach()
-endif()
-
-# ---------------------------------------------------------------------------------------------
-# Benchmarks (Google Benchmark): built with `make benchmarks`, never run by the tests.
-# ---------------------------------------------------------------------------------------------
-find_package(benchmark QUIET)
-if(benchmark_FOUND)
+  foreach(graph_test pipeline sim_node)
+    add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
+    target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
+    foreach(node ${nodes})
+      add_dependencies(rostest_${graph_test} ntk_sac_${node})
+    endforeach()
+  endforeach()
+  add_dependencies(tests ntk_sac_cli)
+  # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
+  find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)
-  file(GLOB bench_sources CONFIGURE_DEPENDS bench/*.cpp)
-  foreach(source ${bench_sources})
-    get_filename_component(name ${source} NAME_WE)
-    add_executable(${name} EXCLUDE_FROM_ALL ${source})
-    target_link_libraries(${name} ${core_libraries} benchmark::benchmark)
-    add_dependencies(benchmarks ${name})
+  set(benchmarks bench_pretrain bench_sac bench_tasks)
+  foreach(bench ${benchmarks})
+    add_executable(${bench} EXCLUDE_FROM_ALL bench/${bench}.cpp)
+    target_link_libraries(${bench} ntk_sac_bag benchmark::benchmark)
+    add_dependencies(benchmarks ${bench})
   endforeach()
+  # Installed only if built (`make benchmarks`).
+  install(TARGETS ${benchmarks} OPTIONAL RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
 # ---------------------------------------------------------------------------------------------
 # Install
 # ---------------------------------------------------------------------------------------------
-install(TARGETS ${core_libraries}
+install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_bag ntk_sac_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
-install(TARGETS ntk_sac_cli RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS ntk_sac_cli
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+foreach(node ${nodes})
+  install(TARGETS ntk_sac_${node} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/install_deps.sh scripts/setup.sh
+  scripts/test.sh DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

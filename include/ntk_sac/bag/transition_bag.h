@@ -1,0 +1,72 @@
+// Experience as rosbag files of ntk_sac/Transition messages (msg/Transition.msg), written and read
+// with rosbag's C++ API: no ROS master. `rosbag info` and `rosbag play` work on what the writer
+// produces; the reader takes several bags, checks type, task and dimensions, and recovers what it
+// can of a truncated bag (one whose index was never written or was cut off).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "ntk_sac/pretrain/experience.h"
+
+namespace rosbag {
+class Bag;
+}
+
+namespace ntk_sac::bag {
+
+/// A bag that cannot be written or read as experience: the message names the bag and the problem.
+struct BagError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+inline const char* const kDefaultTopic = "/transition";
+
+/// Writes transitions to `path` on `topic`, through `path`.active renamed on close() (as `rosbag
+/// record` does), so an interrupted run never leaves a half-written bag under the final name.
+/// Message and header stamps are simulated time: 1 s + index * dt.
+class TransitionBagWriter {
+ public:
+  TransitionBagWriter(const std::string& path, const std::string& topic = kDefaultTopic,
+                      double dt = 0.01, std::uint32_t chunk_threshold = 768 * 1024);
+  ~TransitionBagWriter();  ///< closes if still open (errors are swallowed: call close())
+  TransitionBagWriter(const TransitionBagWriter&) = delete;
+  TransitionBagWriter& operator=(const TransitionBagWriter&) = delete;
+  void write(const pretrain::Transition& t);
+  void close();
+  std::int64_t count() const { return count_; }
+
+ private:
+  std::string path_, topic_;
+  double dt_;
+  std::int64_t count_ = 0;
+  std::unique_ptr<rosbag::Bag> bag_;
+};
+
+struct ReadOptions {
+  std::string topic = kDefaultTopic;
+  std::int64_t max_transitions = 0;  ///< 0: all
+  std::string task;                  ///< expected task; empty: that of the first message
+};
+
+struct ReadResult {
+  std::vector<pretrain::Transition> transitions;  ///< source = index of the bag in `paths`
+  std::vector<std::string> warnings;              ///< e.g. a truncated bag read up to the damage
+};
+
+/// Reads the transitions of every bag in order. Throws BagError naming the bag for: a missing or
+/// unreadable file, a file that is not a bag, no messages on the topic, another message type on
+/// it, another task than expected, dimensions that differ between messages or from the task's,
+/// a truncated bag from which nothing could be recovered.
+ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOptions& options = {});
+
+/// read_transitions, then pretrain::make_experience (pairs within each bag's episodes).
+/// Warnings (including successors whose observation differs from next_observation) are appended.
+pretrain::Experience read_experience(const std::vector<std::string>& paths,
+                                     const ReadOptions& options = {},
+                                     std::vector<std::string>* warnings = nullptr);
+
+}  // namespace ntk_sac::bag

@@ -1,0 +1,75 @@
+// The pretraining objectives of one critic head on a batch [x; x'] of 2B rows (rows 0..B-1 are
+// x_i = (s_i, a_i), rows B..2B-1 are x'_i = (s'_i, a'_i)):
+//   surrogate (Eq. 12): J = (1/B) sum_i [a S d_i^2 - b S |d_i d'_i|],
+//     d_i = (Q(theta + mu U; x_i) - Q(theta; x_i)) / mu, S = ||U||^2,
+//   exact (Eq. 9):     J = (1/B) sum_i [a ||g_i||^2 - b |g_i . g'_i|], g_i = grad Q(x_i).
+// Both return J and write grad_theta J. See docs/pretraining.md for the derivations.
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include "ntk_sac/nn/network.h"
+
+namespace ntk_sac::pretrain {
+
+struct ObjectiveCoefficients {
+  double a = 1;
+  double b = 1;
+  double mu = 1e-4;  ///< smoothing of the surrogate; unused by the exact objective
+};
+
+/// J_SUR and its exact gradient: forward and backward passes at theta + mu U and at theta over the
+/// whole 2B batch with per-sample output weights
+///   w_i = S / (B mu) (2 a d_i - b sgn(d_i d'_i) d'_i),  w'_i = S / (B mu) (-b sgn(d_i d'_i) d_i)
+/// and grad J = grad_{theta + mu U} (w . Q) - grad_theta (w . Q). No per-sample loop.
+template <typename T>
+class SurrogateObjective {
+ public:
+  /// `net` is the head it will be evaluated on; a twin with its own buffers holds theta + mu U.
+  explicit SurrogateObjective(const nn::Network<T>& net) : twin_(net) {}
+  /// J_SUR at net's parameters for direction u (size P); grad (size P) is overwritten.
+  double evaluate(nn::Network<T>& net, const nn::Matrix<T>& x2, const nn::Vector<T>& u,
+                  const ObjectiveCoefficients& c, nn::Vector<T>& grad);
+  /// d_i of the last evaluate() (2B values: d then d'), in double.
+  const nn::VectorD& directional_differences() const { return d_; }
+
+ private:
+  nn::Network<T> twin_;
+  nn::Matrix<T> weights_;
+  nn::VectorD d_;
+};
+
+/// The exact objective Eq. 9 on a batch: the value from the closed-form NTK entries (no Jacobian),
+/// the gradient (1/B) sum_i [H_i (2 a g_i - b s_i g'_i) + H'_i (-b s_i g_i)] (s_i = sgn(g_i.g'_i))
+/// from Hessian-vector products by central differences of per-sample gradients, in double. The
+/// directions differ per sample, so this is a loop over the batch: expensive by construction
+/// (that is the paper's point), use it to compare cost and effect.
+class ExactObjective {
+ public:
+  explicit ExactObjective(const nn::Network<double>& net) : twin_(net) {}
+  double evaluate(nn::Network<double>& net, const nn::MatrixD& x2, const ObjectiveCoefficients& c,
+                  nn::VectorD& grad);
+  /// Value only (closed form, batched).
+  static double value(nn::Network<double>& net, const nn::MatrixD& x2,
+                      const ObjectiveCoefficients& c);
+
+ private:
+  nn::Network<double> twin_;
+};
+
+/// Fills u with N(0, 1) draws, fast (xoshiro256+ and a vectorised Box-Muller): U spans every
+/// critic parameter (10^6 for a 1024 x 2 critic) and is drawn at every step.
+class GaussianSource {
+ public:
+  explicit GaussianSource(std::uint64_t seed);
+  template <typename T>
+  void fill(nn::Vector<T>& u);
+
+ private:
+  std::uint64_t next();
+  std::uint64_t s_[4];
+  Eigen::ArrayXf u1_, u2_;
+};
+
+}  // namespace ntk_sac::pretrain

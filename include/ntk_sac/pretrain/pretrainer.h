@@ -1,0 +1,112 @@
+// Algorithm 1: unsupervised pretraining of both heads of a double critic by plain SGD ascent on
+// J_SUR (or the exact Eq. 9), with progress per epoch and the NTK metrics before and after. The
+// library entry point for the CLI (`ntk_sac pretrain`) and the ROS pretraining node alike.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "ntk_sac/pretrain/critic_io.h"
+#include "ntk_sac/pretrain/experience.h"
+#include "ntk_sac/pretrain/ntk.h"
+
+namespace ntk_sac::pretrain {
+
+enum class Objective { kSurrogate, kExact };
+/// Precision of the pretraining arithmetic: kAuto picks double when mu < 1e-4 (test_pretrain's
+/// FiniteDifferenceAccuracy measures why), float otherwise.
+enum class Precision { kAuto, kFloat, kDouble };
+
+Objective parse_objective(const std::string& s);  ///< "surrogate" | "exact"
+Precision parse_precision(const std::string& s);  ///< "auto" | "float" | "double"
+std::string to_string(Objective o);
+std::string to_string(Precision p);
+
+struct PretrainConfig {
+  // Objective (Table A.1 / section 4.1 defaults: mu 1e-4, a = b = 1, lambda 1e-6, 100 epochs).
+  double a = 1;
+  double b = 1;
+  double mu = 1e-4;
+  double lr = 1e-6;  ///< lambda: theta <- theta + lambda grad J
+  int epochs = 100;
+  /// Not given by the paper: 1024, pytorch_sac's SAC batch.
+  int batch = 1024;
+  int num_u = 1;  ///< U draws averaged per step (the paper: 1)
+  std::uint64_t seed = 0;
+  Objective objective = Objective::kSurrogate;
+  Precision precision = Precision::kAuto;
+  // Critic (ignored when init_path is set: the file's architecture is used).
+  std::vector<int> hidden{1024, 1024};
+  nn::ActivationKind activation = nn::ActivationKind::kReLU;
+  std::string init_path;  ///< start from this critic instead of a fresh initialisation
+  // NTK probe: the first probe_n state-action pairs of the experience (or probe_n sampled with
+  // probe_seed >= 0), as `ntk_sac ntk --n probe_n` computes them.
+  int probe_n = 64;
+  std::int64_t probe_seed = -1;
+  /// Saved after the initialisation and after every epoch (atomically), so a diverged or
+  /// cancelled run leaves its last finite epoch. Empty: not saved.
+  std::string out_path;
+  std::string task;                             ///< expected task; empty: the experience's
+  std::map<std::string, std::string> metadata;  ///< extra metadata written to the checkpoint
+
+  /// Throws std::invalid_argument naming the first bad value.
+  void validate() const;
+  bool use_double() const;
+};
+
+/// Table A.1's presets and the rest, from config/tasks/<task>.yaml (keys mu, a, b, lr, epochs,
+/// batch, num_u). Only the keys present are applied. Returns false if there is no file for `task`.
+bool apply_task_preset(const std::string& task, PretrainConfig& config,
+                       const std::string& config_dir = {});
+/// Where presets are read from: $NTK_SAC_CONFIG_DIR, the source tree's config/ or the installed
+/// one.
+std::string config_directory();
+
+struct HeadStats {
+  double j = 0;              ///< mean objective over the epoch's steps
+  double mean_diagonal = 0;  ///< of the NTK on the probe batch at the epoch's end
+  double mean_abs_off_diagonal = 0;
+};
+
+struct EpochProgress {
+  int epoch = 0;  ///< 1-based; 0 = the initial critic
+  int epochs = 0;
+  std::int64_t steps = 0;  ///< SGD steps so far, per head
+  double seconds = 0;      ///< since the start
+  std::array<HeadStats, 2> heads;
+};
+
+struct PretrainResult {
+  enum class Status { kDone, kDiverged, kCancelled };
+  Status status = Status::kDone;
+  std::string message;
+  std::array<NtkMetrics, 2> before, after;  ///< per head, on the probe batch
+  std::vector<EpochProgress> history;
+  double seconds = 0;
+  std::int64_t steps = 0;
+  std::string checkpoint;  ///< out_path if written
+  PretrainConfig config;   ///< as run (architecture of an init file filled in)
+  std::int64_t pairs = 0;
+  bool ok() const { return status == Status::kDone; }
+};
+
+using ProgressCallback = std::function<void(const EpochProgress&)>;
+
+/// Pretrains both heads independently (own initialisation, own U draws, own minibatch order).
+/// Throws std::invalid_argument for a bad config or an experience that does not fit the critic
+/// (before any work), nn::CheckpointError for an unreadable init file or unwritable output.
+/// Divergence (a non-finite objective, gradient or parameter) and cancellation are reported in
+/// the result; the last finite epoch is then what out_path holds.
+PretrainResult pretrain(const Experience& experience, const PretrainConfig& config,
+                        const ProgressCallback& progress = {},
+                        const std::atomic<bool>* cancel = nullptr);
+
+nlohmann::json to_json(const NtkMetrics& m);
+nlohmann::json to_json(const PretrainConfig& c);
+nlohmann::json to_json(const PretrainResult& r);
+
+}  // namespace ntk_sac::pretrain

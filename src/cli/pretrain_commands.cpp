@@ -1,0 +1,324 @@
+// `ntk_sac collect`, `ntk_sac pretrain`, `ntk_sac ntk`: experience bags, Algorithm 1 and the
+// value-NTK toolkit from the command line (the pretrain library does the work).
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/pretrain/pretrainer.h"
+#include "ntk_sac/tasks/task.h"
+#ifdef NTK_SAC_HAVE_BAG
+#include "ntk_sac/bag/transition_bag.h"
+#endif
+
+namespace ntk_sac::cli {
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+void on_pretrain_sigint(int) { g_interrupted = true; }
+
+#ifdef NTK_SAC_HAVE_BAG
+pretrain::Experience load_bags(const std::vector<std::string>& bags, const std::string& topic,
+                               std::int64_t cap, const std::string& task) {
+  bag::ReadOptions ro;
+  ro.topic = topic;
+  ro.max_transitions = cap;
+  ro.task = task;
+  std::vector<std::string> warnings;
+  pretrain::Experience e;
+  try {
+    e = bag::read_experience(bags, ro, &warnings);
+  } catch (const bag::BagError& err) {
+    throw UsageError(err.what());
+  }
+  for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  return e;
+}
+#else
+pretrain::Experience load_bags(const std::vector<std::string>&, const std::string&, std::int64_t,
+                               const std::string&) {
+  throw UsageError("this build has no rosbag support (src/bag)");
+}
+#endif
+
+void print_metrics_row(const std::string& label, const pretrain::NtkMetrics& m) {
+  std::printf("%-28s %5d %12.5g %12.5g %8.4f %8.3f %6d\n", label.c_str(), m.n, m.mean_diagonal,
+              m.mean_abs_off_diagonal, m.ratio, m.condition7_fraction, m.effective_rank);
+}
+
+void print_metrics_header() {
+  std::printf("%-28s %5s %12s %12s %8s %8s %6s\n", "", "n", "mean diag", "mean |off|", "ratio",
+              "cond(7)", "srank");
+}
+
+// ---- collect --------------------------------------------------------------------------------
+
+void add_collect(CLI::App& app) {
+  struct Args {
+    pretrain::CollectOptions o;
+    std::string out, topic = "/transition";
+  };
+  auto a = std::make_shared<Args>();
+  auto* sub = app.add_subcommand(
+      "collect", "Run a uniform random policy and write its transitions to a rosbag");
+  sub->add_option("--task", a->o.task, "Task name (see `ntk_sac tasks`)")->required();
+  sub->add_option("--episodes", a->o.episodes, "Episodes (the paper: 100)")->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "Seed of the policy and the episode resets")
+      ->capture_default_str();
+  sub->add_option("--action-repeat", a->o.action_repeat, "Control steps per agent step")
+      ->capture_default_str();
+  sub->add_option("--out", a->out, "Output bag (written as OUT.active, renamed when complete)")
+      ->required();
+  sub->add_option("--topic", a->topic, "Topic of the ntk_sac/Transition messages")
+      ->capture_default_str();
+  sub->callback([a] {
+#ifdef NTK_SAC_HAVE_BAG
+    tasks::TaskSpec spec;
+    try {
+      spec = tasks::task_spec(a->o.task);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+    if (a->o.episodes <= 0) throw UsageError("collect: --episodes must be positive");
+    if (a->o.action_repeat <= 0) throw UsageError("collect: --action-repeat must be positive");
+    std::unique_ptr<bag::TransitionBagWriter> writer;
+    try {
+      writer = std::make_unique<bag::TransitionBagWriter>(
+          a->out, a->topic, spec.control_timestep * a->o.action_repeat);
+    } catch (const bag::BagError& e) {
+      throw UsageError(e.what());
+    }
+    std::uint32_t last_episode = 0;
+    const auto n = pretrain::collect_random(a->o, [&](const pretrain::Transition& t) {
+      writer->write(t);
+      if (t.episode != last_episode && (t.episode % 10 == 0)) {
+        std::fprintf(stderr, "collect: episode %u/%d, %lld transitions\n", t.episode, a->o.episodes,
+                     static_cast<long long>(writer->count()));
+      }
+      last_episode = t.episode;
+    });
+    writer->close();
+    std::printf("collect: %lld transitions of %s (%d episodes, seed %llu) on %s -> %s\n",
+                static_cast<long long>(n), a->o.task.c_str(), a->o.episodes,
+                static_cast<unsigned long long>(a->o.seed), a->topic.c_str(), a->out.c_str());
+#else
+    throw UsageError("this build has no rosbag support (src/bag)");
+#endif
+  });
+}
+
+// ---- pretrain -------------------------------------------------------------------------------
+
+void add_pretrain(CLI::App& app) {
+  struct Args {
+    pretrain::PretrainConfig c;
+    std::vector<std::string> bags;
+    std::string topic = "/transition", hidden = "1024,1024", activation = "relu",
+                objective = "surrogate", precision = "auto";
+    std::int64_t cap = 0;
+    int threads = 0;
+    bool json = false, no_preset = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* sub = app.add_subcommand(
+      "pretrain", "Unsupervised critic pretraining (Algorithm 1) of both heads of a double critic");
+  sub->add_option("--bag", a->bags, "Experience bag(s) of ntk_sac/Transition")->required();
+  sub->add_option("--topic", a->topic, "Topic in the bags")->capture_default_str();
+  sub->add_option("--max-transitions", a->cap, "Read at most this many transitions (0: all)");
+  sub->add_option("--out", a->c.out_path, "Critic file (safetensors), saved after every epoch")
+      ->required();
+  sub->add_option("--task", a->c.task,
+                  "Expected task; its config/tasks/<task>.yaml preset (Table A.1) gives the "
+                  "defaults (without --task: the bag's task)");
+  sub->add_flag("--no-preset", a->no_preset, "Ignore the task preset");
+  auto* o_a = sub->add_option("--a", a->c.a, "Coefficient of the gradient-norm term");
+  auto* o_b = sub->add_option("--b", a->c.b, "Coefficient of the cross term");
+  auto* o_mu = sub->add_option("--mu", a->c.mu, "Smoothing of the surrogate");
+  auto* o_lr = sub->add_option("--lr", a->c.lr, "lambda: SGD ascent learning rate");
+  auto* o_ep = sub->add_option("--epochs", a->c.epochs, "Epochs over the experience");
+  auto* o_bs = sub->add_option("--batch", a->c.batch, "Pairs per step (the paper gives none)");
+  auto* o_nu = sub->add_option("--num-u", a->c.num_u, "U draws averaged per step");
+  sub->add_option("--seed", a->c.seed, "Seed of initialisation, minibatches and U draws")
+      ->capture_default_str();
+  sub->add_option("--hidden", a->hidden, "Critic hidden widths")->capture_default_str();
+  sub->add_option("--activation", a->activation, "relu or tanh")->capture_default_str();
+  sub->add_option("--init", a->c.init_path, "Start from this critic file (its architecture)");
+  sub->add_option("--objective", a->objective, "surrogate (Eq. 12) or exact (Eq. 9)")
+      ->capture_default_str();
+  sub->add_option("--precision", a->precision, "auto (double when mu < 1e-4), float or double")
+      ->capture_default_str();
+  sub->add_option("--probe-n", a->c.probe_n, "State-action pairs of the NTK probe")
+      ->capture_default_str();
+  sub->add_option("--probe-shuffle", a->c.probe_seed,
+                  "Sample the probe with this seed (default: the first pairs)");
+  sub->add_option("--threads", a->threads, "BLAS threads (0: the library's default)");
+  sub->add_flag("--json", a->json,
+                "Print one JSON object with the config, NTK before/after, "
+                "and the per-epoch history");
+  sub->callback([a, o_a, o_b, o_mu, o_lr, o_ep, o_bs, o_nu] {
+    auto& c = a->c;
+    try {
+      c.hidden = nn::parse_widths(a->hidden);
+      c.activation = nn::parse_activation(a->activation);
+      c.objective = pretrain::parse_objective(a->objective);
+      c.precision = pretrain::parse_precision(a->precision);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("pretrain: ") + e.what());
+    }
+    if (a->threads > 0) nn::set_num_threads(a->threads);
+    const pretrain::Experience e = load_bags(a->bags, a->topic, a->cap, c.task);
+    // Presets under explicit flags: remember them, apply the preset, put them back.
+    const pretrain::PretrainConfig given = c;
+    bool preset = false;
+    if (!a->no_preset) {
+      try {
+        preset = pretrain::apply_task_preset(e.task, c);
+      } catch (const std::invalid_argument& err) {
+        throw UsageError(err.what());
+      }
+    }
+    if (o_a->count()) c.a = given.a;
+    if (o_b->count()) c.b = given.b;
+    if (o_mu->count()) c.mu = given.mu;
+    if (o_lr->count()) c.lr = given.lr;
+    if (o_ep->count()) c.epochs = given.epochs;
+    if (o_bs->count()) c.batch = given.batch;
+    if (o_nu->count()) c.num_u = given.num_u;
+    try {
+      c.validate();
+    } catch (const std::invalid_argument& err) {
+      throw UsageError(std::string("pretrain: ") + err.what());
+    }
+    std::fprintf(stderr,
+                 "pretrain: %s, %lld transitions, %lld pairs; %s%s a %g b %g mu %g lr %g, %d "
+                 "epochs, batch %d, %d U per step, %s precision, objective %s\n",
+                 e.task.c_str(), static_cast<long long>(e.num_transitions()),
+                 static_cast<long long>(e.num_pairs()), preset ? "preset " : "",
+                 preset ? ("config/tasks/" + e.task + ".yaml,").c_str() : "", c.a, c.b, c.mu, c.lr,
+                 c.epochs, c.batch, c.num_u, c.use_double() ? "double" : "float",
+                 pretrain::to_string(c.objective).c_str());
+    auto progress = [](const pretrain::EpochProgress& p) {
+      std::fprintf(stderr,
+                   "epoch %3d/%d  Q1: J %11.5g diag %10.4g |off| %10.4g   Q2: J %11.5g diag "
+                   "%10.4g |off| %10.4g   %7.1f s\n",
+                   p.epoch, p.epochs, p.heads[0].j, p.heads[0].mean_diagonal,
+                   p.heads[0].mean_abs_off_diagonal, p.heads[1].j, p.heads[1].mean_diagonal,
+                   p.heads[1].mean_abs_off_diagonal, p.seconds);
+    };
+    g_interrupted = false;
+    auto previous = std::signal(SIGINT, on_pretrain_sigint);
+    pretrain::PretrainResult r;
+    try {
+      r = pretrain::pretrain(e, c, progress, &g_interrupted);
+    } catch (const std::invalid_argument& err) {
+      std::signal(SIGINT, previous);
+      throw UsageError(std::string("pretrain: ") + err.what());
+    }
+    std::signal(SIGINT, previous);
+    if (a->json) {
+      std::printf("%s\n", pretrain::to_json(r).dump(2).c_str());
+    } else {
+      print_metrics_header();
+      for (int h = 0; h < 2; ++h) {
+        print_metrics_row("Q" + std::to_string(h + 1) + " before", r.before[std::size_t(h)]);
+        print_metrics_row("Q" + std::to_string(h + 1) + " after", r.after[std::size_t(h)]);
+      }
+      std::printf("pretrain: %lld steps per head in %.1f s -> %s\n",
+                  static_cast<long long>(r.steps / 2), r.seconds, r.checkpoint.c_str());
+    }
+    if (!r.ok()) throw std::runtime_error(r.message);
+  });
+}
+
+// ---- ntk ------------------------------------------------------------------------------------
+
+void add_ntk(CLI::App& app) {
+  struct Args {
+    std::vector<std::string> critics, bags;
+    std::string topic = "/transition", csv, png;
+    int n = 64, head = 1, cell = 0;
+    std::int64_t shuffle = -1;
+    double gamma = 0.99, delta = 0.01;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* sub = app.add_subcommand(
+      "ntk",
+      "Empirical value NTK of a critic head on state-action pairs of a bag: metrics, CSV, "
+      "heatmap");
+  sub->add_option("--critic", a->critics,
+                  "Critic file(s); several give side-by-side heatmap panels on the same pairs")
+      ->required();
+  sub->add_option("--bag", a->bags, "Experience bag(s)")->required();
+  sub->add_option("--topic", a->topic, "Topic in the bags")->capture_default_str();
+  sub->add_option("--n", a->n, "Number of state-action pairs")->capture_default_str();
+  sub->add_option("--head", a->head, "Q head: 1 or 2")->capture_default_str();
+  sub->add_option("--shuffle", a->shuffle,
+                  "Sample the pairs with this seed (default: the first n)");
+  sub->add_option("--gamma", a->gamma, "Discount of Theorem 1's condition (7)")
+      ->capture_default_str();
+  sub->add_option("--delta", a->delta, "Threshold of the effective rank srank_delta")
+      ->capture_default_str();
+  sub->add_option("--csv", a->csv, "Write K as CSV (several critics: FILE_1.csv, FILE_2.csv...)");
+  sub->add_option("--png", a->png, "Write a heatmap (viridis, one panel per critic, colour bar)");
+  sub->add_option("--cell", a->cell, "Pixels per kernel entry in the PNG (0: ~512 px panels)");
+  sub->add_flag("--json", a->json, "Print JSON");
+  sub->callback([a] {
+    if (a->head != 1 && a->head != 2) throw UsageError("ntk: --head must be 1 or 2");
+    if (a->n <= 0) throw UsageError("ntk: --n must be positive");
+    const pretrain::Experience e = load_bags(a->bags, a->topic, 0, "");
+    const auto idx = pretrain::probe_indices(e, a->n, a->shuffle);
+    const nn::MatrixD x = pretrain::gather_rows<double>(e.state_action, idx);
+    std::vector<nn::MatrixD> kernels;
+    nlohmann::json out = nlohmann::json::array();
+    if (!a->json) print_metrics_header();
+    for (std::size_t i = 0; i < a->critics.size(); ++i) {
+      pretrain::DoubleCritic<double> c;
+      try {
+        c = pretrain::load_critic<double>(a->critics[i]);
+      } catch (const nn::CheckpointError& err) {
+        throw UsageError(err.what());
+      }
+      if (c.spec.obs_dim != e.obs_dim || c.spec.action_dim != e.action_dim)
+        throw UsageError(a->critics[i] + ": critic for obs " + std::to_string(c.spec.obs_dim) +
+                         " + action " + std::to_string(c.spec.action_dim) + ", the bag has obs " +
+                         std::to_string(e.obs_dim) + " + action " + std::to_string(e.action_dim));
+      kernels.push_back(pretrain::ntk(c.q[std::size_t(a->head - 1)], x));
+      const auto m = pretrain::ntk_metrics(kernels.back(), a->gamma, a->delta);
+      if (a->json) {
+        auto j = pretrain::to_json(m);
+        j["critic"] = a->critics[i];
+        j["head"] = a->head;
+        out.push_back(j);
+      } else {
+        print_metrics_row(a->critics[i], m);
+      }
+      if (!a->csv.empty()) {
+        std::string path = a->csv;
+        if (a->critics.size() > 1) {
+          const auto dot = path.rfind('.');
+          const std::string suffix = "_" + std::to_string(i + 1);
+          path = dot == std::string::npos ? path + suffix : path.insert(dot, suffix);
+        }
+        pretrain::write_kernel_csv(path, kernels.back());
+      }
+    }
+    if (!a->png.empty()) tasks::write_png(a->png, pretrain::kernel_heatmap(kernels, a->cell));
+    if (a->json) std::printf("%s\n", (out.size() == 1 ? out[0] : out).dump(2).c_str());
+  });
+}
+
+}  // namespace
+
+void add_pretrain_commands(CLI::App& app) {
+  add_collect(app);
+  add_pretrain(app);
+  add_ntk(app);
+}
+
+}  // namespace ntk_sac::cli

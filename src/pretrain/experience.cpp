@@ -1,0 +1,119 @@
+#include "ntk_sac/pretrain/experience.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <stdexcept>
+#include <tuple>
+
+#include "ntk_sac/tasks/task.h"
+
+namespace ntk_sac::pretrain {
+
+Experience make_experience(const std::vector<Transition>& transitions, std::int64_t* mismatched) {
+  Experience e;
+  if (mismatched) *mismatched = 0;
+  if (transitions.empty()) return e;
+  e.task = transitions.front().task;
+  e.obs_dim = static_cast<int>(transitions.front().observation.size());
+  e.action_dim = static_cast<int>(transitions.front().action.size());
+  const auto n = static_cast<Eigen::Index>(transitions.size());
+  e.state_action.resize(n, e.input_dim());
+  // (source, episode, step) -> row; a map keeps it independent of the reading order.
+  std::map<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t>, std::int64_t> where;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto& t = transitions[std::size_t(i)];
+    if (t.task != e.task)
+      throw std::invalid_argument("transition " + std::to_string(i) + " is of task '" + t.task +
+                                  "', the first is of '" + e.task + "'");
+    if (int(t.observation.size()) != e.obs_dim || int(t.next_observation.size()) != e.obs_dim ||
+        int(t.action.size()) != e.action_dim)
+      throw std::invalid_argument("transition " + std::to_string(i) + " has dimensions obs " +
+                                  std::to_string(t.observation.size()) + ", next obs " +
+                                  std::to_string(t.next_observation.size()) + ", action " +
+                                  std::to_string(t.action.size()) + "; the first has obs " +
+                                  std::to_string(e.obs_dim) + ", action " +
+                                  std::to_string(e.action_dim));
+    for (int j = 0; j < e.obs_dim; ++j) e.state_action(i, j) = t.observation[std::size_t(j)];
+    for (int j = 0; j < e.action_dim; ++j)
+      e.state_action(i, e.obs_dim + j) = t.action[std::size_t(j)];
+    where[{t.source, t.episode, t.step}] = i;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto& t = transitions[std::size_t(i)];
+    if (t.terminal) continue;  // no s' action exists after a terminal state
+    auto it = where.find({t.source, t.episode, t.step + 1});
+    if (it == where.end()) continue;
+    const auto& next = transitions[std::size_t(it->second)];
+    if (mismatched && next.observation != t.next_observation) ++*mismatched;
+    e.pairs.emplace_back(i, it->second);
+  }
+  return e;
+}
+
+std::vector<std::int64_t> probe_indices(const Experience& experience, int n, std::int64_t seed) {
+  const std::int64_t total = experience.num_transitions();
+  const std::int64_t m = std::min<std::int64_t>(std::max(n, 0), total);
+  std::vector<std::int64_t> idx(static_cast<std::size_t>(total));
+  std::iota(idx.begin(), idx.end(), 0);
+  if (seed >= 0) {
+    std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+    for (std::int64_t i = 0; i < m; ++i) {  // partial Fisher-Yates: the first m of a shuffle
+      std::uniform_int_distribution<std::int64_t> pick(i, total - 1);
+      std::swap(idx[std::size_t(i)], idx[std::size_t(pick(rng))]);
+    }
+  }
+  idx.resize(static_cast<std::size_t>(m));
+  return idx;
+}
+
+template <typename T>
+nn::Matrix<T> gather_rows(const nn::MatrixF& rows, const std::vector<std::int64_t>& indices) {
+  nn::Matrix<T> out(static_cast<Eigen::Index>(indices.size()), rows.cols());
+  for (std::size_t i = 0; i < indices.size(); ++i)
+    out.row(Eigen::Index(i)) = rows.row(indices[i]).template cast<T>();
+  return out;
+}
+
+template nn::Matrix<float> gather_rows<float>(const nn::MatrixF&, const std::vector<std::int64_t>&);
+template nn::Matrix<double> gather_rows<double>(const nn::MatrixF&,
+                                                const std::vector<std::int64_t>&);
+
+std::int64_t collect_random(const CollectOptions& options,
+                            const std::function<void(const Transition&)>& sink) {
+  if (options.episodes <= 0) throw std::invalid_argument("collect: episodes must be positive");
+  tasks::TaskOptions task_options;
+  task_options.action_repeat = options.action_repeat;
+  auto task = tasks::make_task(options.task, task_options);
+  std::mt19937_64 policy(options.seed * 0x9E3779B97F4A7C15ULL + 1);
+  std::uniform_real_distribution<float> uniform(-1.f, 1.f);
+  Eigen::VectorXf action(task->action_dim());
+  std::int64_t count = 0;
+  for (int ep = 0; ep < options.episodes; ++ep) {
+    // Per-episode seeds, so episode e is the same whatever came before it.
+    task->reset(options.seed * 1000003ULL + std::uint64_t(ep));
+    Transition t;
+    t.task = options.task;
+    t.episode = std::uint32_t(ep);
+    for (std::uint32_t step = 0; !task->episode_over(); ++step) {
+      for (int j = 0; j < action.size(); ++j) action[j] = uniform(policy);
+      const Eigen::VectorXf obs = task->observation();
+      const auto r = task->step(action);
+      if (r.unstable) break;  // not physics: drop it, the episode is over
+      t.step = step;
+      t.observation.assign(obs.data(), obs.data() + obs.size());
+      t.action.assign(action.data(), action.data() + action.size());
+      t.reward = r.reward;
+      const auto& next = task->observation();
+      t.next_observation.assign(next.data(), next.data() + next.size());
+      t.terminal = r.terminal;
+      t.truncated = r.truncated;
+      sink(t);
+      ++count;
+    }
+  }
+  return count;
+}
+
+}  // namespace ntk_sac::pretrain

@@ -1,0 +1,228 @@
+// Experience bags: round trip, several bags, caps, and every bad bag named in the error.
+#include <gtest/gtest.h>
+#include <rosbag/bag.h>
+#include <std_msgs/String.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "ntk_sac/bag/transition_bag.h"
+
+namespace ntk_sac::bag {
+namespace {
+
+namespace fs = std::filesystem;
+
+class BagTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ntk_sac_bag_test_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+pretrain::Transition make(const std::string& task, std::uint32_t ep, std::uint32_t step,
+                          int obs = 3, int act = 2) {
+  pretrain::Transition t;
+  t.task = task;
+  t.episode = ep;
+  t.step = step;
+  for (int i = 0; i < obs; ++i) t.observation.push_back(float(ep * 1000 + step) + 0.1f * i);
+  for (int i = 0; i < act; ++i) t.action.push_back(0.01f * float(step) - 0.5f * i);
+  t.reward = 0.5 * step;
+  t.next_observation = t.observation;
+  for (auto& v : t.next_observation) v += 1;
+  t.truncated = step == 19;
+  return t;
+}
+
+std::vector<pretrain::Transition> episodes(const std::string& task, int n, int steps = 20,
+                                           int obs = 3, int act = 2) {
+  std::vector<pretrain::Transition> ts;
+  for (int e = 0; e < n; ++e)
+    for (int s = 0; s < steps; ++s)
+      ts.push_back(make(task, std::uint32_t(e), std::uint32_t(s), obs, act));
+  return ts;
+}
+
+void write(const std::string& path, const std::vector<pretrain::Transition>& ts,
+           std::uint32_t chunk = 768 * 1024) {
+  TransitionBagWriter w(path, kDefaultTopic, 0.01, chunk);
+  for (const auto& t : ts) w.write(t);
+  w.close();
+}
+
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const BagError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+#define EXPECT_CONTAINS(text, part) \
+  EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
+
+TEST_F(BagTest, RoundTripAndPairs) {
+  const auto ts = episodes("toy", 3);
+  write(path("a.bag"), ts);
+  EXPECT_TRUE(fs::exists(path("a.bag")));
+  EXPECT_FALSE(fs::exists(path("a.bag.active")));
+  const auto r = read_transitions({path("a.bag")});
+  EXPECT_TRUE(r.warnings.empty());
+  ASSERT_EQ(r.transitions.size(), ts.size());
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    const auto& a = ts[i];
+    const auto& b = r.transitions[i];
+    EXPECT_EQ(a.task, b.task);
+    EXPECT_EQ(a.episode, b.episode);
+    EXPECT_EQ(a.step, b.step);
+    EXPECT_EQ(a.observation, b.observation);
+    EXPECT_EQ(a.action, b.action);
+    EXPECT_EQ(a.reward, b.reward);
+    EXPECT_EQ(a.next_observation, b.next_observation);
+    EXPECT_EQ(a.terminal, b.terminal);
+    EXPECT_EQ(a.truncated, b.truncated);
+  }
+  std::vector<std::string> warnings;
+  const auto e = read_experience({path("a.bag")}, {}, &warnings);
+  EXPECT_EQ(e.num_pairs(), 3 * 19);
+  EXPECT_EQ(e.obs_dim, 3);
+  EXPECT_EQ(e.action_dim, 2);
+  EXPECT_TRUE(warnings.empty());  // next_observation (obs + 1) is the successor's observation
+  auto broken = ts;
+  broken[3].next_observation[0] += 5;
+  write(path("b.bag"), broken);
+  read_experience({path("b.bag")}, {}, &warnings);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_CONTAINS(warnings[0], "1 successors have an observation that differs");
+}
+
+TEST_F(BagTest, SeveralBagsKeepTheirEpisodesApartAndCapsCount) {
+  write(path("a.bag"), episodes("toy", 2));
+  write(path("b.bag"), episodes("toy", 2));  // the same episode numbers again
+  const auto e = read_experience({path("a.bag"), path("b.bag")});
+  EXPECT_EQ(e.num_transitions(), 80);
+  EXPECT_EQ(e.num_pairs(), 4 * 19);
+  ReadOptions cap;
+  cap.max_transitions = 50;
+  const auto r = read_transitions({path("a.bag"), path("b.bag")}, cap);
+  ASSERT_EQ(r.transitions.size(), 50u);
+  EXPECT_EQ(r.transitions[45].source, 1u);
+  ReadOptions other_topic;
+  other_topic.topic = "/elsewhere";
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("a.bag")}, other_topic); }),
+                  "no messages on topic /elsewhere (topics: /transition (ntk_sac/Transition))");
+}
+
+TEST_F(BagTest, WrongMessageType) {
+  {
+    rosbag::Bag b(path("s.bag"), rosbag::bagmode::Write);
+    std_msgs::String s;
+    s.data = "hello";
+    b.write("/transition", ros::Time(1), s);
+  }
+  const auto err = error_of([&] { read_transitions({path("s.bag")}); });
+  EXPECT_CONTAINS(err, path("s.bag"));
+  EXPECT_CONTAINS(err, "carries std_msgs/String, expected ntk_sac/Transition");
+}
+
+TEST_F(BagTest, AnotherTask) {
+  write(path("a.bag"), episodes("toy", 1));
+  write(path("b.bag"), episodes("other_toy", 1));
+  auto err = error_of([&] { read_transitions({path("a.bag"), path("b.bag")}); });
+  EXPECT_CONTAINS(err, path("b.bag"));
+  EXPECT_CONTAINS(err, "is of task 'other_toy', expected 'toy'");
+  ReadOptions want;
+  want.task = "cartpole_swingup";
+  err = error_of([&] { read_transitions({path("a.bag")}, want); });
+  EXPECT_CONTAINS(err, path("a.bag"));
+  EXPECT_CONTAINS(err, "expected 'cartpole_swingup' (as requested)");
+}
+
+TEST_F(BagTest, InconsistentDimensions) {
+  auto ts = episodes("toy", 1);
+  ts[5].observation.push_back(0);
+  write(path("a.bag"), ts);
+  const auto err = error_of([&] { read_transitions({path("a.bag")}); });
+  EXPECT_CONTAINS(err, path("a.bag") + ": message 5 has inconsistent dimensions");
+  // Across bags, too.
+  write(path("b.bag"), episodes("toy", 1));
+  write(path("c.bag"), episodes("toy", 1, 20, 4, 2));
+  EXPECT_CONTAINS(error_of([&] {
+                    read_transitions({path("b.bag"), path("c.bag")});
+                  }),
+                  path("c.bag") + ": message 0 has inconsistent dimensions");
+  // A known task's dimensions are checked against the task (cartpole: obs 5, action 1).
+  write(path("d.bag"), episodes("cartpole_swingup", 1, 20, 3, 1));
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("d.bag")}); }),
+                  "but task cartpole_swingup has obs 5 and action 1");
+}
+
+TEST_F(BagTest, TruncatedBagIsReadUpToTheDamage) {
+  const auto ts = episodes("toy", 20);  // 400 transitions in ~2 KB chunks
+  write(path("full.bag"), ts, 2048);
+  const auto size = fs::file_size(path("full.bag"));
+  std::vector<char> bytes(size);
+  std::ifstream(path("full.bag"), std::ios::binary).read(bytes.data(), std::streamsize(size));
+  std::ofstream(path("cut.bag"), std::ios::binary)
+      .write(bytes.data(), std::streamsize(size * 6 / 10));
+  const auto r = read_transitions({path("cut.bag")});
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_CONTAINS(r.warnings[0], path("cut.bag"));
+  EXPECT_CONTAINS(r.warnings[0], "recovered");
+  EXPECT_GT(r.transitions.size(), 100u);
+  EXPECT_LT(r.transitions.size(), 400u);
+  for (std::size_t i = 0; i < r.transitions.size(); ++i) {
+    EXPECT_EQ(r.transitions[i].observation, ts[i].observation) << i;
+    EXPECT_EQ(r.transitions[i].action, ts[i].action) << i;
+  }
+  // Cut inside the file header: nothing to recover.
+  std::ofstream(path("stub.bag"), std::ios::binary).write(bytes.data(), 100);
+  const auto err = error_of([&] { read_transitions({path("stub.bag")}); });
+  EXPECT_CONTAINS(err, path("stub.bag"));
+  EXPECT_CONTAINS(err, "no transitions on /transition could be recovered");
+}
+
+TEST_F(BagTest, UnclosedBagIsRecoveredWhole) {
+  // A bag whose writer died has index_pos 0 in its header: rosbag refuses it unindexed.
+  const auto ts = episodes("toy", 5);
+  write(path("full.bag"), ts, 2048);
+  std::fstream f(path("full.bag"), std::ios::in | std::ios::out | std::ios::binary);
+  std::vector<char> head(4096);
+  f.read(head.data(), 4096);
+  const std::string h(head.data(), head.size());
+  const auto at = h.find("index_pos=");
+  ASSERT_NE(at, std::string::npos);
+  f.seekp(std::streamoff(at + 10));
+  const char zeros[8] = {};
+  f.write(zeros, 8);
+  f.close();
+  const auto r = read_transitions({path("full.bag")});
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_CONTAINS(r.warnings[0], "recovered 100 transitions");
+  EXPECT_EQ(r.transitions.size(), ts.size());
+}
+
+TEST_F(BagTest, NotABagMissingFileAndUnwritablePath) {
+  std::ofstream(path("text.bag")) << "just text, long enough to not be a header of any kind\n";
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("text.bag")}); }),
+                  path("text.bag") + ": not a rosbag v2.0 file");
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("none.bag")}); }),
+                  path("none.bag") + ": no such bag file");
+  EXPECT_CONTAINS(error_of([&] { TransitionBagWriter w(path("no/such/dir/x.bag")); }),
+                  "cannot write " + path("no/such/dir/x.bag"));
+  EXPECT_CONTAINS(error_of([&] { read_transitions({}); }), "no bag given");
+}
+
+}  // namespace
+}  // namespace ntk_sac::bag

@@ -1,0 +1,148 @@
+// The Jacobian-free NTK against the naive per-sample-gradient Gram matrix, forward-mode
+// directional derivatives, and the kernel metrics on hand-made kernels.
+#include <gtest/gtest.h>
+
+#include <Eigen/QR>
+#include <random>
+
+#include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/pretrain/ntk.h"
+
+namespace ntk_sac::pretrain {
+namespace {
+
+template <typename T>
+nn::Network<T> tiny(nn::ActivationKind act, bool layer_norm, std::uint64_t seed = 3) {
+  nn::MlpSpec spec{5, {7, 6}, 1, act, layer_norm};
+  auto net = nn::make_mlp<T>(spec);
+  std::mt19937_64 rng(seed);
+  net.initialize(nn::Init::kPyTorchDefault, rng);
+  // Off the trivial LayerNorm gain/bias so their gradient terms matter.
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  for (Eigen::Index i = 0; i < net.parameters().size(); ++i) net.parameters()[i] += T(u(g));
+  return net;
+}
+
+struct Case {
+  nn::ActivationKind act;
+  bool layer_norm;
+};
+
+class FastNtk : public ::testing::TestWithParam<Case> {};
+
+TEST_P(FastNtk, MatchesNaiveGramMatrixInDouble) {
+  auto net = tiny<double>(GetParam().act, GetParam().layer_norm);
+  nn::MatrixD x = nn::MatrixD::Random(9, 5);
+  const nn::MatrixD fast = ntk(net, x);
+  const nn::MatrixD naive = ntk_naive(net, x);
+  ASSERT_EQ(fast.rows(), 9);
+  EXPECT_LT((fast - naive).cwiseAbs().maxCoeff(), 1e-12 * naive.cwiseAbs().maxCoeff())
+      << net.describe();
+  EXPECT_LT((fast - fast.transpose()).cwiseAbs().maxCoeff(), 1e-12 * fast.cwiseAbs().maxCoeff());
+}
+
+TEST_P(FastNtk, MatchesNaiveGramMatrixInFloat) {
+  auto net = tiny<float>(GetParam().act, GetParam().layer_norm);
+  nn::MatrixF x = nn::MatrixF::Random(9, 5);
+  const nn::MatrixD fast = ntk(net, x);
+  const nn::MatrixD naive = ntk_naive(net, x);
+  EXPECT_LT((fast - naive).cwiseAbs().maxCoeff(), 1e-5 * naive.cwiseAbs().maxCoeff());
+}
+
+INSTANTIATE_TEST_SUITE_P(Architectures, FastNtk,
+                         ::testing::Values(Case{nn::ActivationKind::kReLU, false},
+                                           Case{nn::ActivationKind::kTanh, false},
+                                           Case{nn::ActivationKind::kReLU, true},
+                                           Case{nn::ActivationKind::kTanh, true}));
+
+TEST(FastNtk, DoesNotDisturbParameterGradients) {
+  auto net = tiny<double>(nn::ActivationKind::kTanh, false);
+  net.gradients().setConstant(0.5);
+  ntk(net, nn::MatrixD::Random(4, 5).eval());
+  EXPECT_EQ(net.gradients().minCoeff(), 0.5);
+  EXPECT_EQ(net.gradients().maxCoeff(), 0.5);
+}
+
+TEST(DirectionalDerivative, ForwardModeMatchesPerSampleGradients) {
+  for (auto act : {nn::ActivationKind::kReLU, nn::ActivationKind::kTanh}) {
+    auto net = tiny<double>(act, false);
+    nn::MatrixD x = nn::MatrixD::Random(6, 5);
+    nn::VectorD u = nn::VectorD::Random(Eigen::Index(net.num_parameters()));
+    const nn::VectorD jvp = directional_derivative(net, x, u);
+    const nn::VectorD ref = per_sample_gradients(net, x) * u;
+    EXPECT_LT((jvp - ref).cwiseAbs().maxCoeff(), 1e-12 * ref.cwiseAbs().maxCoeff());
+  }
+  // LayerNorm takes the per-sample-gradient path.
+  auto ln = tiny<double>(nn::ActivationKind::kReLU, true);
+  nn::MatrixD x = nn::MatrixD::Random(3, 5);
+  nn::VectorD u = nn::VectorD::Random(Eigen::Index(ln.num_parameters()));
+  EXPECT_LT((directional_derivative(ln, x, u) - per_sample_gradients(ln, x) * u).norm(), 1e-12);
+}
+
+TEST(NtkMetrics, Identity) {
+  const auto m = ntk_metrics(nn::MatrixD::Identity(10, 10));
+  EXPECT_EQ(m.n, 10);
+  EXPECT_DOUBLE_EQ(m.mean_diagonal, 1);
+  EXPECT_DOUBLE_EQ(m.mean_abs_off_diagonal, 0);
+  EXPECT_DOUBLE_EQ(m.ratio, 0);
+  EXPECT_DOUBLE_EQ(m.condition7_fraction, 1);
+  EXPECT_EQ(m.effective_rank, 10);  // 9 of 10 equal eigenvalues hold 90% < 99%
+}
+
+TEST(NtkMetrics, AllOnesIsRankOneAndFailsCondition7) {
+  const auto m = ntk_metrics(nn::MatrixD::Ones(8, 8));
+  EXPECT_DOUBLE_EQ(m.mean_diagonal, 1);
+  EXPECT_DOUBLE_EQ(m.mean_abs_off_diagonal, 1);
+  EXPECT_DOUBLE_EQ(m.ratio, 1);
+  EXPECT_DOUBLE_EQ(m.condition7_fraction, 0);
+  EXPECT_EQ(m.effective_rank, 1);
+}
+
+TEST(NtkMetrics, Condition7RowByRowAndNegativeEntries) {
+  // Rows 0-1: 1.99 * (3 * 0.1) = 0.597 <= 0.01 * 100: hold. Rows 2-3: 1.99 * (0.1+0.1+0.1+0.4)
+  // = 1.393 > 1: fail. Negative entries count by magnitude.
+  nn::MatrixD k = nn::MatrixD::Constant(4, 4, -0.1);
+  k.diagonal().setConstant(100);
+  k(2, 3) = k(3, 2) = 0.4;
+  const auto m = ntk_metrics(k);
+  EXPECT_DOUBLE_EQ(m.condition7_fraction, 0.5);
+  EXPECT_NEAR(m.mean_abs_off_diagonal, (10 * 0.1 + 2 * 0.4) / 12, 1e-12);
+  EXPECT_NEAR(m.ratio, m.mean_abs_off_diagonal / 100, 1e-12);
+  // gamma = 0.5: (1.5) * 0.7 <= 50 holds everywhere.
+  EXPECT_DOUBLE_EQ(ntk_metrics(k, 0.5).condition7_fraction, 1);
+}
+
+TEST(NtkMetrics, EffectiveRankOfKnownSpectrum) {
+  // Eigenvalues 90, 9, 0.9, 0.1 (sum 100): 99% is reached at k = 2 with delta 0.01 (99 / 100),
+  // at k = 3 with delta 0.001.
+  nn::MatrixD q = nn::MatrixD::Random(4, 4).householderQr().householderQ();
+  nn::VectorD ev(4);
+  ev << 90, 9, 0.9, 0.1;
+  const nn::MatrixD k = q * ev.asDiagonal() * q.transpose();
+  EXPECT_EQ(ntk_metrics(k, 0.99, 0.01).effective_rank, 2);
+  EXPECT_EQ(ntk_metrics(k, 0.99, 0.001).effective_rank, 3);
+}
+
+TEST(Heatmap, ViridisEndpointsAndPanelLayout) {
+  unsigned char lo[3], hi[3];
+  viridis(0, lo);
+  viridis(1, hi);
+  // matplotlib: viridis(0) = (68, 1, 84), viridis(1) = (253, 231, 37).
+  EXPECT_NEAR(lo[0], 68, 4);
+  EXPECT_NEAR(lo[1], 1, 4);
+  EXPECT_NEAR(lo[2], 84, 4);
+  EXPECT_NEAR(hi[0], 253, 4);
+  EXPECT_NEAR(hi[1], 231, 4);
+  EXPECT_NEAR(hi[2], 37, 8);
+  const auto img = kernel_heatmap({nn::MatrixD::Identity(4, 4), nn::MatrixD::Ones(4, 4)}, 3);
+  EXPECT_EQ(img.height, 4 * 3 + 2 * 12);
+  EXPECT_EQ(img.width, 12 + 2 * (12 + 12) + 18 + 12);
+  // Diagonal cell of the identity panel is the top colour, an off-diagonal one the bottom.
+  auto px = [&](int x, int y) { return &img.rgb[(std::size_t(y) * img.width + x) * 3]; };
+  EXPECT_EQ(px(12, 12)[1], hi[1]);
+  EXPECT_EQ(px(12 + 3, 12)[1], lo[1]);
+}
+
+}  // namespace
+}  // namespace ntk_sac::pretrain
