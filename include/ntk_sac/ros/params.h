@@ -1,0 +1,80 @@
+// Private-parameter helpers shared by the nodes: defaults live in code, config/*.yaml documents
+// them.
+#pragma once
+
+#include <ros/ros.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace ntk_sac::ros_nodes {
+
+/// `pnh`'s parameter `name`, or `fallback` if it is not set. A parameter of the wrong type throws
+/// std::invalid_argument naming it (roscpp would silently return the fallback).
+template <typename T>
+T param(const ros::NodeHandle& pnh, const std::string& name, const T& fallback) {
+  if (!pnh.hasParam(name)) return fallback;
+  T value;
+  if (!pnh.getParam(name, value)) {
+    throw std::invalid_argument("parameter " + pnh.resolveName(name) + " has the wrong type");
+  }
+  return value;
+}
+
+/// Integer list parameter (e.g. hidden widths), or `fallback`. Also accepts a string "256,256" or
+/// "[256, 256]" (what `rosrun ... _hidden:=[256,256]` sets).
+inline std::vector<int> int_list_param(const ros::NodeHandle& pnh, const std::string& name,
+                                       const std::vector<int>& fallback) {
+  if (!pnh.hasParam(name)) return fallback;
+  std::vector<int> value;
+  if (pnh.getParam(name, value)) return value;
+  std::string text;
+  if (!pnh.getParam(name, text)) {
+    throw std::invalid_argument("parameter " + pnh.resolveName(name) +
+                                " must be a list of integers");
+  }
+  value.clear();
+  std::string token;
+  for (char c : text + ",") {
+    if (c == ',') {
+      if (!token.empty()) value.push_back(std::stoi(token));
+      token.clear();
+    } else if (c != '[' && c != ']' && c != ' ') {
+      token += c;
+    }
+  }
+  return value;
+}
+
+/// Throws std::invalid_argument "parameter <name> <what>" unless `ok`.
+inline void require(bool ok, const ros::NodeHandle& pnh, const std::string& name,
+                    const std::string& what) {
+  if (!ok) throw std::invalid_argument("parameter " + pnh.resolveName(name) + " " + what);
+}
+
+/// Runs a node's wrapper class: constructs it (reporting a construction error as ROS_FATAL and
+/// exit code 1) and spins. The body of every main() in src/nodes/.
+template <typename Node>
+int run_node(int argc, char** argv, const char* name, int threads = 1) {
+  ros::init(argc, argv, name);
+  try {
+    ros::NodeHandle nh, pnh("~");
+    Node node(nh, pnh);
+    if (threads <= 1) {
+      ros::spin();
+    } else {
+      ros::MultiThreadedSpinner spinner(threads);
+      spinner.spin();
+    }
+  } catch (const std::exception& e) {
+    ROS_FATAL("%s: %s", name, e.what());
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace ntk_sac::ros_nodes

@@ -1,0 +1,97 @@
+<launch>
+  <!-- The whole pipeline in one roslaunch (the paper's experiment, small by default):
+       1. collect: `episodes` random-policy episodes on sim_node (ns collect), recorded to
+          $(arg run_dir)/experience_<stamp>.bag and buffered by the pretraining node;
+       2. pretrain: experiment_node calls /pretrain/pretrain_critic on the buffered transitions
+          (task presets fill the zeros) -> $(arg run_dir)/pretrained_critic.safetensors;
+       3. train: SAC from the pretrained critic (ns pretrained) and from a random critic (ns random),
+          side by side, each with its own sim_node; curves in sac_pretrained/eval.csv and
+          sac_random/eval.csv, episode/training statistics bags next to them;
+       4. experiment_node writes summary.yaml (NTK metrics before/after, final evals) and ends the
+          launch; every rosbag record gets SIGINT and closes its bag.
+         roslaunch ntk_sac experiment.launch run_dir:=/tmp/ntk_run steps:=20000 -->
+  <arg name="task" default="cartpole_swingup"/>
+  <arg name="seed" default="1"/>
+  <arg name="max_rate" default="1000"/>  <!-- collection steps/s cap, see config/sim.yaml -->
+  <arg name="episodes" default="10"/>
+  <arg name="hidden" default="[256, 256]"/>
+  <arg name="activation" default="relu"/>
+  <arg name="batch" default="256"/>
+  <arg name="steps" default="20000"/>
+  <arg name="num_seed_steps" default="5000"/>
+  <arg name="eval_every" default="10000"/>
+  <arg name="eval_episodes" default="5"/>
+  <arg name="pretrain_epochs" default="0"/>  <!-- 0: the task preset (100) -->
+  <arg name="pretrain_batch" default="0"/>   <!-- 0: the task preset (1024) -->
+  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/experiment"/>
+  <arg name="required" default="true"/>     <!-- false in the rostest, which ends the launch itself -->
+
+  <group ns="collect">
+    <node pkg="ntk_sac" type="sim_node" name="sim" output="screen">
+      <rosparam command="load" file="$(find ntk_sac)/config/sim.yaml"/>
+      <param name="task" value="$(arg task)"/>
+      <param name="seed" value="$(arg seed)"/>
+      <param name="max_episodes" value="$(arg episodes)"/>
+      <param name="shutdown_when_done" value="false"/>
+      <param name="wait_for_subscribers" value="2"/>  <!-- rosbag record and pretrain_node -->
+      <param name="publish_clock" value="false"/>
+      <param name="publish_tf" value="false"/>
+      <param name="max_rate" value="$(arg max_rate)"/>  <!-- what rosbag record keeps up with -->
+    </node>
+    <node pkg="ntk_sac" type="random_agent" name="random_agent" output="screen">
+      <param name="seed" value="$(arg seed)"/>
+    </node>
+    <node pkg="rosbag" type="record" name="record"
+          launch-prefix="bash -c 'mkdir -p $(arg run_dir) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
+          args="-o $(arg run_dir)/experience transition"/>
+  </group>
+
+  <node pkg="ntk_sac" type="pretrain_node" name="pretrain" output="screen">
+    <rosparam command="load" file="$(find ntk_sac)/config/pretrain.yaml"/>
+    <param name="output_dir" value="$(arg run_dir)"/>
+    <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
+    <param name="activation" value="$(arg activation)"/>
+    <remap from="transition" to="collect/transition"/>
+  </node>
+
+  <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="ns" value="pretrained"/>
+    <arg name="task" value="$(arg task)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="steps" value="$(arg steps)"/>
+    <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="batch" value="$(arg batch)"/>
+    <arg name="num_seed_steps" value="$(arg num_seed_steps)"/>
+    <arg name="eval_every" value="$(arg eval_every)"/>
+    <arg name="eval_episodes" value="$(arg eval_episodes)"/>
+    <arg name="autostart" value="false"/>  <!-- starts when experiment_node loads the critic -->
+    <arg name="run_dir" value="$(arg run_dir)/sac_pretrained"/>
+    <arg name="required" value="false"/>
+    <arg name="publish_clock" value="false"/>
+  </include>
+  <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="ns" value="random"/>
+    <arg name="task" value="$(arg task)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="steps" value="$(arg steps)"/>
+    <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="batch" value="$(arg batch)"/>
+    <arg name="num_seed_steps" value="$(arg num_seed_steps)"/>
+    <arg name="eval_every" value="$(arg eval_every)"/>
+    <arg name="eval_episodes" value="$(arg eval_episodes)"/>
+    <arg name="autostart" value="false"/>  <!-- starts with the pretrained one (~start) -->
+    <arg name="run_dir" value="$(arg run_dir)/sac_random"/>
+    <arg name="required" value="false"/>
+    <arg name="publish_clock" value="false"/>
+  </include>
+
+  <node pkg="ntk_sac" type="experiment_node" name="experiment" output="screen" required="$(arg required)">
+    <param name="run_dir" value="$(arg run_dir)"/>
+    <param name="task" value="$(arg task)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="epochs" value="$(arg pretrain_epochs)"/>
+    <param name="batch" value="$(arg pretrain_batch)"/>
+    <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
+    <param name="activation" value="$(arg activation)"/>
+  </node>
+</launch>

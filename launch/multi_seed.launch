@@ -1,0 +1,45 @@
+<launch>
+  <!-- Several simulator/agent pairs in namespaces (seeds in parallel), one roslaunch. Each pair
+       lives in its own namespace (seed1/, seed2/, ...): topics, services and tf frames
+       (frame_prefix seedN/) do not collide; only one simulator may publish /clock, so none does.
+
+       Multi-machine: declare machines and put each pair on one with machine="...". Every machine
+       needs this package built, the same ROS_MASTER_URI, and ROS_HOSTNAME set to a name the others
+       resolve; roslaunch starts the remote nodes over ssh (keys in known_hosts, env-loader a
+       script that sources the remote workspace's devel/setup.bash and exports ROS_HOSTNAME):
+         <machine name="worker1" address="worker1.local" user="ros"
+                  env-loader="/home/ros/ws/devel/env.sh" default="never"/>
+         <include file="$(find ntk_sac)/launch/train.launch"> ... </include>  with machine tags on
+       its nodes, or a <group> whose nodes set machine="worker1". With machine:=local (the
+       default) everything runs here. -->
+  <arg name="task" default="cartpole_swingup"/>
+  <arg name="steps" default="20000"/>
+  <arg name="hidden" default="[256, 256]"/>
+  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/multi_seed"/>
+  <arg name="critic_init" default=""/>
+  <arg name="machine" default="local"/>
+  <machine name="local" address="localhost" default="true"/>
+
+  <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="ns" value="seed1"/>
+    <arg name="seed" value="1"/>
+    <arg name="task" value="$(arg task)"/>
+    <arg name="steps" value="$(arg steps)"/>
+    <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="critic_init" value="$(arg critic_init)"/>
+    <arg name="run_dir" value="$(arg run_dir)/seed1"/>
+    <arg name="required" value="false"/>
+    <arg name="publish_clock" value="false"/>
+  </include>
+  <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="ns" value="seed2"/>
+    <arg name="seed" value="2"/>
+    <arg name="task" value="$(arg task)"/>
+    <arg name="steps" value="$(arg steps)"/>
+    <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="critic_init" value="$(arg critic_init)"/>
+    <arg name="run_dir" value="$(arg run_dir)/seed2"/>
+    <arg name="required" value="false"/>
+    <arg name="publish_clock" value="false"/>
+  </include>
+</launch>

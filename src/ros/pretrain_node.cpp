@@ -1,0 +1,301 @@
+#include "ntk_sac/ros/pretrain_node.h"
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <stdexcept>
+
+#include "ntk_sac/PretrainProgress.h"
+#include "ntk_sac/ros/params.h"
+
+namespace fs = std::filesystem;
+
+namespace ntk_sac::ros_nodes {
+
+namespace {
+
+std::string default_output_dir() {
+  const char* home = std::getenv("ROS_HOME");
+  if (home != nullptr && home[0] != '\0') return (fs::path(home) / "ntk_sac" / "pretrain").string();
+  const char* user = std::getenv("HOME");
+  return (fs::path(user != nullptr ? user : "/tmp") / ".ros" / "ntk_sac" / "pretrain").string();
+}
+
+ntk_sac::NtkMetrics to_msg(const pretrain::NtkMetrics& m) {
+  ntk_sac::NtkMetrics msg;
+  msg.n = m.n;
+  msg.mean_diagonal = m.mean_diagonal;
+  msg.mean_abs_offdiagonal = m.mean_abs_off_diagonal;
+  msg.ratio = m.ratio;
+  msg.condition_fraction = m.condition7_fraction;
+  msg.effective_rank = m.effective_rank;
+  return msg;
+}
+
+}  // namespace
+
+PretrainNodeParams PretrainNodeParams::from_ros(const ros::NodeHandle& pnh) {
+  PretrainNodeParams p;
+  p.output_dir = param(pnh, "output_dir", std::string());
+  if (p.output_dir.empty()) p.output_dir = default_output_dir();
+  p.hidden = int_list_param(pnh, "hidden", p.hidden);
+  p.activation = param(pnh, "activation", p.activation);
+  p.objective = param(pnh, "objective", p.objective);
+  p.precision = param(pnh, "precision", p.precision);
+  p.probe_n = param(pnh, "probe_n", p.probe_n);
+  p.buffer_capacity = param(pnh, "buffer_capacity", p.buffer_capacity);
+  p.config_dir = param(pnh, "config_dir", p.config_dir);
+  require(!p.hidden.empty(), pnh, "hidden", "must not be empty");
+  for (int h : p.hidden) require(h > 0, pnh, "hidden", "widths must be > 0");
+  nn::parse_activation(p.activation);
+  pretrain::parse_objective(p.objective);
+  pretrain::parse_precision(p.precision);
+  require(p.probe_n >= 2, pnh, "probe_n", "must be >= 2");
+  require(p.buffer_capacity >= 0, pnh, "buffer_capacity", "must be >= 0");
+  return p;
+}
+
+std::vector<pretrain::Transition> read_transition_bag(const std::string& path,
+                                                      std::uint32_t source) {
+  if (!fs::is_regular_file(path)) throw std::invalid_argument("bag " + path + " does not exist");
+  rosbag::Bag bag;
+  try {
+    bag.open(path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    throw std::invalid_argument("bag " + path + " cannot be read: " + e.what());
+  }
+  std::vector<pretrain::Transition> out;
+  rosbag::View view(bag, rosbag::TypeQuery("ntk_sac/Transition"));
+  if (view.size() == 0) {
+    std::set<std::string> types;
+    rosbag::View all(bag);
+    for (const rosbag::ConnectionInfo* c : all.getConnections())
+      types.insert(c->topic + " (" + c->datatype + ")");
+    std::string listed;
+    for (const auto& t : types) listed += (listed.empty() ? "" : ", ") + t;
+    throw std::invalid_argument(
+        "bag " + path + " holds no ntk_sac/Transition messages" +
+        (listed.empty() ? std::string(" (it is empty)") : "; it has " + listed));
+  }
+  out.reserve(view.size());
+  try {
+    for (const rosbag::MessageInstance& m : view) {
+      ntk_sac::Transition::ConstPtr t = m.instantiate<ntk_sac::Transition>();
+      if (!t)
+        throw std::invalid_argument("bag " + path + ": a message on " + m.getTopic() +
+                                    " does not match ntk_sac/Transition");
+      pretrain::Transition p;
+      p.task = t->task;
+      p.episode = t->episode;
+      p.step = t->step;
+      p.observation = t->observation;
+      p.action = t->action;
+      p.reward = t->reward;
+      p.next_observation = t->next_observation;
+      p.terminal = t->terminal;
+      p.truncated = t->truncated;
+      p.source = source;
+      out.push_back(std::move(p));
+    }
+  } catch (const rosbag::BagException& e) {
+    throw std::invalid_argument("bag " + path + " is damaged: " + e.what());
+  }
+  return out;
+}
+
+std::string resolve_output(const std::string& output_dir, const std::string& output) {
+  const fs::path dir = fs::weakly_canonical(fs::absolute(output_dir));
+  fs::path out = output.empty() ? fs::path("pretrained_critic.safetensors") : fs::path(output);
+  if (out.is_relative()) out = dir / out;
+  out = fs::weakly_canonical(out);
+  // Inside: dir is a proper prefix of out, component by component.
+  auto d = dir.begin();
+  auto o = out.begin();
+  for (; d != dir.end(); ++d, ++o) {
+    if (o == out.end() || *d != *o) return {};
+  }
+  if (o == out.end()) return {};  // the directory itself
+  return out.string();
+}
+
+PretrainNode::PretrainNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), params_(PretrainNodeParams::from_ros(pnh)) {
+  fs::create_directories(params_.output_dir);
+  progress_pub_ = pnh_.advertise<ntk_sac::PretrainProgress>("pretrain_progress", 100);
+  transition_sub_ = nh_.subscribe("transition", 10000, &PretrainNode::on_transition, this);
+  ros::AdvertiseServiceOptions ops = ros::AdvertiseServiceOptions::create<ntk_sac::PretrainCritic>(
+      "pretrain_critic",
+      [this](ntk_sac::PretrainCritic::Request& req, ntk_sac::PretrainCritic::Response& res) {
+        return on_pretrain(req, res);
+      },
+      ros::VoidConstPtr(), &service_queue_);
+  service_ = pnh_.advertiseService(ops);
+  service_spinner_ = std::make_unique<ros::AsyncSpinner>(2, &service_queue_);
+  service_spinner_->start();
+  ROS_INFO("pretrain_node: serving %s; checkpoints go into %s", service_.getService().c_str(),
+           params_.output_dir.c_str());
+}
+
+PretrainNode::~PretrainNode() {
+  cancel_ = true;
+  service_spinner_->stop();
+}
+
+void PretrainNode::on_transition(const ntk_sac::Transition::ConstPtr& t) {
+  std::lock_guard<std::mutex> lock(buffer_mutex_);
+  if (static_cast<int>(buffer_.size()) >= params_.buffer_capacity) {
+    if (!buffer_full_warned_)
+      ROS_WARN("pretrain_node: buffer full (%d transitions); dropping new ones",
+               params_.buffer_capacity);
+    buffer_full_warned_ = true;
+    return;
+  }
+  pretrain::Transition p;
+  p.task = t->task;
+  p.episode = t->episode;
+  p.step = t->step;
+  p.observation = t->observation;
+  p.action = t->action;
+  p.reward = t->reward;
+  p.next_observation = t->next_observation;
+  p.terminal = t->terminal;
+  p.truncated = t->truncated;
+  p.source = 0;
+  buffer_.push_back(std::move(p));
+}
+
+std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
+                                  pretrain::PretrainConfig& config,
+                                  pretrain::Experience& experience) {
+  for (double v : {req.a, req.b, req.mu, req.lr}) {
+    if (!std::isfinite(v) || v < 0)
+      return "a, b, mu and lr must be finite and >= 0 (0: the preset's value)";
+  }
+  for (std::uint32_t h : req.hidden) {
+    if (h == 0 || h > 65536) return "hidden widths must be in 1..65536";
+  }
+  if (req.epochs > 100000 || req.batch > 1000000 || req.num_u > 10000)
+    return "epochs, batch or num_u out of range";
+  const std::string output = resolve_output(params_.output_dir, req.output);
+  if (output.empty()) {
+    return "output " + req.output + " is outside the output directory " + params_.output_dir;
+  }
+  if (!req.init_checkpoint.empty() && !fs::is_regular_file(req.init_checkpoint)) {
+    return "init_checkpoint " + req.init_checkpoint + " does not exist";
+  }
+  // Experience: bags, or the buffer.
+  std::vector<pretrain::Transition> transitions;
+  try {
+    if (req.bags.empty()) {
+      std::lock_guard<std::mutex> lock(buffer_mutex_);
+      transitions = buffer_;
+      if (transitions.empty())
+        return "no bags given and no transitions buffered from " + transition_sub_.getTopic();
+    } else {
+      for (std::size_t i = 0; i < req.bags.size(); ++i) {
+        auto part = read_transition_bag(req.bags[i], static_cast<std::uint32_t>(i));
+        transitions.insert(transitions.end(), std::make_move_iterator(part.begin()),
+                           std::make_move_iterator(part.end()));
+      }
+    }
+    experience = pretrain::make_experience(transitions);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  if (experience.num_pairs() == 0) return "the experience has no (s, a, s', a') pairs";
+  if (!req.task.empty() && req.task != experience.task) {
+    return "the experience is of task " + experience.task + ", not " + req.task;
+  }
+  // Preset, then the request's non-zero fields, then the node's architecture defaults.
+  config = pretrain::PretrainConfig();
+  config.task = experience.task;
+  pretrain::apply_task_preset(req.task.empty() ? experience.task : req.task, config,
+                              params_.config_dir);
+  if (req.a > 0) config.a = req.a;
+  if (req.b > 0) config.b = req.b;
+  if (req.mu > 0) config.mu = req.mu;
+  if (req.lr > 0) config.lr = req.lr;
+  if (req.epochs > 0) config.epochs = static_cast<int>(req.epochs);
+  if (req.batch > 0) config.batch = static_cast<int>(req.batch);
+  if (req.num_u > 0) config.num_u = static_cast<int>(req.num_u);
+  config.seed = req.seed;
+  config.hidden.assign(req.hidden.begin(), req.hidden.end());
+  if (config.hidden.empty()) config.hidden = params_.hidden;
+  try {
+    config.activation =
+        nn::parse_activation(req.activation.empty() ? params_.activation : req.activation);
+    config.objective = pretrain::parse_objective(params_.objective);
+    config.precision = pretrain::parse_precision(params_.precision);
+    config.init_path = req.init_checkpoint;
+    config.probe_n = params_.probe_n;
+    config.out_path = output;
+    config.metadata["pretrained_by"] = "ntk_sac/pretrain_node";
+    config.validate();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return {};
+}
+
+bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
+                               ntk_sac::PretrainCritic::Response& res) {
+  res.success = false;
+  bool expected = false;
+  if (!busy_.compare_exchange_strong(expected, true)) {
+    res.message = "refused: a pretraining is already running; try again when it has finished";
+    ROS_WARN("pretrain_node: %s", res.message.c_str());
+    return true;
+  }
+  struct Release {
+    std::atomic<bool>& flag;
+    ~Release() { flag = false; }
+  } release{busy_};
+  const auto start = std::chrono::steady_clock::now();
+  pretrain::PretrainConfig config;
+  pretrain::Experience experience;
+  const std::string problem = prepare(req, config, experience);
+  if (!problem.empty()) {
+    res.message = "refused: " + problem;
+    ROS_WARN("pretrain_node: %s", res.message.c_str());
+    return true;
+  }
+  ROS_INFO("pretrain_node: %lld pairs of %s, a %g b %g mu %g lr %g, %d epochs of batch %d -> %s",
+           static_cast<long long>(experience.num_pairs()), experience.task.c_str(), config.a,
+           config.b, config.mu, config.lr, config.epochs, config.batch, config.out_path.c_str());
+  try {
+    const pretrain::PretrainResult result = pretrain::pretrain(
+        experience, config,
+        [&](const pretrain::EpochProgress& p) {
+          ntk_sac::PretrainProgress msg;
+          msg.header.stamp = ros::Time::now();
+          msg.epoch = p.epoch;
+          msg.epochs = p.epochs;
+          msg.objective = p.heads[0].j;
+          msg.mean_diagonal = p.heads[0].mean_diagonal;
+          msg.mean_abs_offdiagonal = p.heads[0].mean_abs_off_diagonal;
+          msg.elapsed =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          progress_pub_.publish(msg);
+        },
+        &cancel_);
+    res.success = result.ok();
+    res.message = result.ok() ? "pretrained " + std::to_string(result.steps) +
+                                    " steps per head on " + std::to_string(result.pairs) + " pairs"
+                              : result.message;
+    res.checkpoint = result.checkpoint;
+    res.before = to_msg(result.before[0]);
+    res.after = to_msg(result.after[0]);
+  } catch (const std::exception& e) {
+    res.message = e.what();
+  }
+  res.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ROS_INFO("pretrain_node: %s (%.1f s)", res.message.c_str(), res.wall_time);
+  return true;
+}
+
+}  // namespace ntk_sac::ros_nodes

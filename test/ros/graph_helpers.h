@@ -1,0 +1,83 @@
+// Helpers for the rostests: collect messages of a topic from an AsyncSpinner and wait for them.
+#pragma once
+
+#include <ros/ros.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <string>
+
+namespace ntk_sac::test {
+
+/// Subscribes to `topic` and keeps every message; wait_for() blocks (wall time) for a predicate.
+template <typename M>
+class Collector {
+ public:
+  Collector(ros::NodeHandle& nh, const std::string& topic, std::size_t queue = 1000) {
+    sub_ = nh.subscribe<M>(
+        topic, queue,
+        [this](const typename M::ConstPtr& msg) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          messages_.push_back(*msg);
+          cv_.notify_all();
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  }
+
+  /// Waits until some message received from index `from` on satisfies `pred`; returns its index or
+  /// -1.
+  long wait_for(const std::function<bool(const M&)>& pred, double timeout = 10.0,
+                std::size_t from = 0) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+    std::size_t i = from;
+    while (true) {
+      for (; i < messages_.size(); ++i) {
+        if (pred(messages_[i])) return static_cast<long>(i);
+      }
+      if (cv_.wait_until(lock, deadline) == std::cv_status::timeout) {
+        for (; i < messages_.size(); ++i) {
+          if (pred(messages_[i])) return static_cast<long>(i);
+        }
+        return -1;
+      }
+    }
+  }
+  bool wait_any(double timeout = 10.0, std::size_t from = 0) {
+    return wait_for([](const M&) { return true; }, timeout, from) >= 0;
+  }
+  std::size_t size() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return messages_.size();
+  }
+  M at(std::size_t i) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return messages_.at(i);
+  }
+  M last() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return messages_.back();
+  }
+  std::size_t publishers() const { return sub_.getNumPublishers(); }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<M> messages_;
+};
+
+/// Waits (wall time) until `pub` has at least `n` subscribers.
+inline bool wait_subscribers(const ros::Publisher& pub, std::size_t n = 1, double timeout = 10.0) {
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+  while (pub.getNumSubscribers() < n) {
+    if (ros::WallTime::now() > end) return false;
+    ros::WallDuration(0.01).sleep();
+  }
+  return true;
+}
+
+}  // namespace ntk_sac::test
