@@ -131,7 +131,8 @@ void BM_Act(benchmark::State& state) {
 }
 
 void shapes(benchmark::internal::Benchmark* b) {
-  b->Args({1024, 1024, 2, 0})->Args({1024, 1024, 2, 1})->Args({256, 256, 1, 0});
+  b->Args({1024, 1024, 2, 0})->Args({1024, 1024, 2, 1})->Args({1024, 1024, 1, 0});
+  b->Args({256, 256, 1, 0});
   b->Args({256, 256, 2, 1})->Args({256, 256, 2, 0});
   b->ArgNames({"hidden", "batch", "threads", "parallel"})->Unit(benchmark::kMillisecond);
   b->Repetitions(5)->ReportAggregatesOnly(true)->UseRealTime();

@@ -11,13 +11,16 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 ws=${NTK_SAC_WS:-$repo/build/ws}
 tool=${NTK_SAC_TOOL:-$ws/devel/lib/ntk_sac/ntk_sac}
 
-task=cartpole_swingup seed=1 episodes=20 hidden=256,256 epochs=10 steps=15000 eval_every=2500
-eval_episodes=5 out=""
+# Table A.1's lambda (1e-6) diverges within a few steps on these critics (docs/pretraining.md):
+# the main job uses a learning rate that stays finite.
+task=cartpole_swingup seed=1 episodes=20 hidden=256,256 epochs=10 lr=3e-9 steps=15000
+eval_every=2500 eval_episodes=5 out=""
 usage() {
   cat <<USAGE
 Usage: scripts/experiment.sh [--task T] [--seed S] [--episodes N] [--hidden W,W] [--epochs E]
-                             [--steps N] [--eval-every K] [--eval-episodes E] [--out DIR]
-Small defaults: task $task, $episodes random episodes, critic $hidden, $epochs pretraining epochs,
+                             [--lr L] [--steps N] [--eval-every K] [--eval-episodes E] [--out DIR]
+Small defaults: task $task, $episodes random episodes, critic $hidden, $epochs pretraining epochs
+at lr $lr,
 $steps SAC steps per run, eval every $eval_every steps over $eval_episodes episodes.
 The paper's scale: --episodes 100 --epochs 100 --hidden 1024,1024 --steps 1000000.
 Output: DIR (default runs/<task>_<time>) with experience.bag, critic_init.safetensors,
@@ -31,6 +34,7 @@ while [ $# -gt 0 ]; do
     --episodes) episodes=$2; shift 2 ;;
     --hidden) hidden=$2; shift 2 ;;
     --epochs) epochs=$2; shift 2 ;;
+    --lr) lr=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
     --eval-every) eval_every=$2; shift 2 ;;
     --eval-episodes) eval_episodes=$2; shift 2 ;;
@@ -51,7 +55,7 @@ echo "== 2/5 pretrain: Algorithm 1, $epochs epochs, critic $hidden"
 "$tool" pretrain --bag "$out/experience.bag" --task "$task" --hidden "$hidden" --seed "$seed" \
   --epochs 0 --out "$out/critic_init.safetensors" >/dev/null
 "$tool" pretrain --bag "$out/experience.bag" --task "$task" --init "$out/critic_init.safetensors" \
-  --seed "$seed" --epochs "$epochs" --out "$out/critic_pretrained.safetensors" \
+  --seed "$seed" --epochs "$epochs" --lr "$lr" --out "$out/critic_pretrained.safetensors" \
   --json >"$out/pretrain.json"
 
 echo "== 3/5 NTK of 64 pairs, before and after pretraining"

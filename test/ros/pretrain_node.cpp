@@ -1,0 +1,320 @@
+// rostest: pretrain_node alone, through its real service and topics. The test writes its own
+// experience bags (bag library, random policy) into a temporary directory.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <future>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "graph_helpers.h"
+#include "ntk_sac/PretrainCritic.h"
+#include "ntk_sac/PretrainProgress.h"
+#include "ntk_sac/Transition.h"
+#include "ntk_sac/bag/transition_bag.h"
+#include "ntk_sac/pretrain/critic_io.h"
+#include "ntk_sac/pretrain/experience.h"
+#include "ntk_sac/pretrain/ntk.h"
+
+namespace fs = std::filesystem;
+using ntk_sac::test::Collector;
+
+namespace {
+
+const char* const kService = "/pretrain_node/pretrain_critic";
+
+/// Transitions of `episodes` random episodes of `task`, cut to the first `max` (0: all).
+std::vector<ntk_sac::pretrain::Transition> collect(const std::string& task, int episodes,
+                                                   std::size_t max, std::uint64_t seed) {
+  ntk_sac::pretrain::CollectOptions o;
+  o.task = task;
+  o.episodes = episodes;
+  o.seed = seed;
+  std::vector<ntk_sac::pretrain::Transition> out;
+  ntk_sac::pretrain::collect_random(o, [&](const ntk_sac::pretrain::Transition& t) {
+    if (max == 0 || out.size() < max) out.push_back(t);
+  });
+  return out;
+}
+
+void write_bag(const std::string& path, const std::vector<ntk_sac::pretrain::Transition>& ts) {
+  ntk_sac::bag::TransitionBagWriter w(path);
+  for (const auto& t : ts) w.write(t);
+  w.close();
+}
+
+class PretrainNodeTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    char tmpl[] = "/tmp/ntk_sac_rostest_pretrain_bags_XXXXXX";
+    ASSERT_NE(mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    small_bag_ = dir_ + "/cartpole_small.bag";
+    large_bag_ = dir_ + "/cartpole_large.bag";
+    other_bag_ = dir_ + "/pendulum.bag";
+    write_bag(small_bag_, collect("cartpole_swingup", 1, 400, 1));
+    write_bag(large_bag_, collect("cartpole_swingup", 2, 0, 2));
+    write_bag(other_bag_, collect("pendulum_swingup", 1, 200, 3));
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+
+  void SetUp() override {
+    ASSERT_TRUE(ros::service::waitForService(kService, ros::Duration(20)));
+    ASSERT_TRUE(ros::param::get("~output_dir", output_dir_));
+  }
+
+  /// A small valid request on the small bag (tiny critic, finite learning rate).
+  ntk_sac::PretrainCritic small_request(const std::string& output) {
+    ntk_sac::PretrainCritic srv;
+    srv.request.bags = {small_bag_};
+    srv.request.task = "cartpole_swingup";
+    srv.request.lr = 1e-9;
+    srv.request.epochs = 2;
+    srv.request.batch = 64;
+    srv.request.hidden = {32, 32};
+    srv.request.seed = 7;
+    srv.request.output = output;
+    return srv;
+  }
+
+  /// Calls the service with a request that must be refused before any work.
+  void expect_refused(ntk_sac::PretrainCritic srv, const std::string& reason) {
+    SCOPED_TRACE(reason);
+    const std::size_t progress_before = progress_.size();
+    const std::string out = srv.request.output;
+    ASSERT_TRUE(ros::service::call(kService, srv));
+    EXPECT_FALSE(srv.response.success);
+    EXPECT_NE(srv.response.message.find("refused"), std::string::npos) << srv.response.message;
+    EXPECT_NE(srv.response.message.find(reason), std::string::npos) << srv.response.message;
+    EXPECT_TRUE(srv.response.checkpoint.empty());
+    ros::WallDuration(0.2).sleep();
+    EXPECT_EQ(progress_.size(), progress_before) << "a refused request published progress";
+    if (!out.empty() && fs::path(out).is_relative())
+      EXPECT_FALSE(fs::exists(fs::path(output_dir_) / out));
+  }
+
+  static std::string dir_, small_bag_, large_bag_, other_bag_;
+  ros::NodeHandle nh_;
+  std::string output_dir_;
+  Collector<ntk_sac::PretrainProgress> progress_{nh_, "/pretrain_node/pretrain_progress"};
+};
+
+std::string PretrainNodeTest::dir_, PretrainNodeTest::small_bag_, PretrainNodeTest::large_bag_,
+    PretrainNodeTest::other_bag_;
+
+void expect_metrics(const ntk_sac::NtkMetrics& got, const ntk_sac::pretrain::NtkMetrics& want) {
+  EXPECT_EQ(got.n, static_cast<std::uint32_t>(want.n));
+  EXPECT_NEAR(got.mean_diagonal, want.mean_diagonal, 1e-9 * std::abs(want.mean_diagonal));
+  EXPECT_NEAR(got.mean_abs_offdiagonal, want.mean_abs_off_diagonal,
+              1e-9 * std::abs(want.mean_abs_off_diagonal));
+  EXPECT_NEAR(got.ratio, want.ratio, 1e-9 * std::abs(want.ratio));
+  EXPECT_DOUBLE_EQ(got.condition_fraction, want.condition7_fraction);
+  EXPECT_DOUBLE_EQ(got.effective_rank, want.effective_rank);
+}
+
+TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
+  ntk_sac::PretrainCritic srv = small_request("small/critic.safetensors");
+  const std::size_t progress_before = progress_.size();
+  ASSERT_TRUE(ros::service::call(kService, srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  const fs::path expected = fs::weakly_canonical(fs::path(output_dir_) / "small/critic.safetensors");
+  EXPECT_EQ(srv.response.checkpoint, expected.string());
+  ASSERT_TRUE(fs::is_regular_file(srv.response.checkpoint));
+  EXPECT_GT(srv.response.wall_time, 0.0);
+  for (double v : {srv.response.after.mean_diagonal, srv.response.after.mean_abs_offdiagonal,
+                   srv.response.before.mean_diagonal})
+    EXPECT_TRUE(std::isfinite(v));
+  EXPECT_EQ(srv.response.before.n, 16u);  // the node's probe_n
+
+  // What `ntk_sac ntk --critic <checkpoint> --bag <bag> --n 16` computes (head 1, first 16 pairs).
+  const ntk_sac::pretrain::Experience e = ntk_sac::bag::read_experience({small_bag_});
+  const auto idx = ntk_sac::pretrain::probe_indices(e, 16, -1);
+  const auto x = ntk_sac::pretrain::gather_rows<double>(e.state_action, idx);
+  auto critic = ntk_sac::pretrain::load_critic<double>(srv.response.checkpoint);
+  EXPECT_EQ(critic.spec.hidden, (std::vector<int>{32, 32}));
+  EXPECT_EQ(critic.spec.obs_dim, 5);
+  EXPECT_EQ(critic.spec.action_dim, 1);
+  const auto m = ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x));
+  expect_metrics(srv.response.after, m);
+
+  // One progress message per epoch.
+  ASSERT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 2; },
+                               5.0, progress_before),
+            0);
+  EXPECT_EQ(progress_.size() - progress_before, 2u);
+  const ntk_sac::PretrainProgress first = progress_.at(progress_before);
+  EXPECT_EQ(first.epoch, 1u);
+  EXPECT_EQ(first.epochs, 2u);
+  EXPECT_TRUE(std::isfinite(first.objective));
+  EXPECT_GE(first.elapsed, 0.0);
+}
+
+TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {
+  ntk_sac::PretrainCritic srv = small_request("long.safetensors");
+  srv.request.bags = {large_bag_};
+  srv.request.epochs = 40;
+  srv.request.batch = 16;
+  const std::size_t progress_before = progress_.size();
+  auto first = std::async(std::launch::async, [srv]() mutable {
+    const bool ok = ros::service::call(kService, srv);
+    return std::make_pair(ok, srv.response);
+  });
+  // It is running once its first epoch is reported.
+  ASSERT_GE(progress_.wait_any(20.0, progress_before), true);
+  ntk_sac::PretrainCritic second = small_request("second.safetensors");
+  const ros::WallTime t0 = ros::WallTime::now();
+  ASSERT_TRUE(ros::service::call(kService, second));
+  EXPECT_LT((ros::WallTime::now() - t0).toSec(), 2.0) << "the refusal must come at once";
+  EXPECT_FALSE(second.response.success);
+  EXPECT_NE(second.response.message.find("already running"), std::string::npos)
+      << second.response.message;
+  EXPECT_FALSE(fs::exists(fs::path(output_dir_) / "second.safetensors"));
+  const auto [ok, res] = first.get();
+  ASSERT_TRUE(ok);
+  EXPECT_TRUE(res.success) << res.message;
+  EXPECT_EQ(progress_.size() - progress_before, 40u);
+  // Free again afterwards.
+  ntk_sac::PretrainCritic third = small_request("third.safetensors");
+  ASSERT_TRUE(ros::service::call(kService, third));
+  EXPECT_TRUE(third.response.success) << third.response.message;
+}
+
+TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {
+  {
+    auto srv = small_request("neg_lr.safetensors");
+    srv.request.lr = -1e-3;
+    expect_refused(srv, "lr must be finite and >= 0");
+  }
+  {
+    auto srv = small_request("nan_a.safetensors");
+    srv.request.a = std::numeric_limits<double>::quiet_NaN();
+    expect_refused(srv, "must be finite");
+  }
+  {
+    auto srv = small_request("inf_mu.safetensors");
+    srv.request.mu = std::numeric_limits<double>::infinity();
+    expect_refused(srv, "must be finite");
+  }
+  {
+    // batch is unsigned in the service (0: the preset's); an absurd one is refused.
+    auto srv = small_request("big_batch.safetensors");
+    srv.request.batch = 2000000;
+    expect_refused(srv, "out of range");
+  }
+  {
+    auto srv = small_request("zero_width.safetensors");
+    srv.request.hidden = {32, 0};
+    expect_refused(srv, "hidden widths");
+  }
+  {
+    auto srv = small_request("bad_activation.safetensors");
+    srv.request.activation = "sigmoid";
+    expect_refused(srv, "sigmoid");
+  }
+  {
+    auto srv = small_request("missing.safetensors");
+    srv.request.bags = {dir_ + "/does_not_exist.bag"};
+    expect_refused(srv, "does not exist");
+  }
+  {
+    auto srv = small_request("not_a_bag.safetensors");
+    const std::string junk = dir_ + "/junk.bag";
+    std::FILE* f = std::fopen(junk.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("not a bag\n", f);
+    std::fclose(f);
+    srv.request.bags = {junk};
+    expect_refused(srv, "cannot be read");
+  }
+  {
+    auto srv = small_request("other_task.safetensors");
+    srv.request.bags = {other_bag_};
+    expect_refused(srv, "of task pendulum_swingup, not cartpole_swingup");
+  }
+  {
+    auto srv = small_request("mixed.safetensors");
+    srv.request.bags = {small_bag_, other_bag_};
+    expect_refused(srv, "");
+  }
+  {
+    auto srv = small_request("/tmp/ntk_sac_rostest_outside.safetensors");
+    expect_refused(srv, "outside the output directory");
+    EXPECT_FALSE(fs::exists("/tmp/ntk_sac_rostest_outside.safetensors"));
+  }
+  {
+    auto srv = small_request("../escape.safetensors");
+    expect_refused(srv, "outside the output directory");
+    EXPECT_FALSE(fs::exists(fs::path(output_dir_).parent_path() / "escape.safetensors"));
+  }
+  {
+    auto srv = small_request("init.safetensors");
+    srv.request.init_checkpoint = dir_ + "/no_such_critic.safetensors";
+    expect_refused(srv, "does not exist");
+  }
+}
+
+TEST_F(PretrainNodeTest, BufferedTransitions) {
+  // As `rosbag play experience.bag` would: ntk_sac/Transition messages on `transition`.
+  ros::Publisher pub = nh_.advertise<ntk_sac::Transition>("/transition", 1000);
+  ASSERT_TRUE(ntk_sac::test::wait_subscribers(pub, 1, 10.0));
+  const auto ts = collect("cartpole_swingup", 1, 300, 5);
+  for (const auto& t : ts) {
+    ntk_sac::Transition m;
+    m.task = t.task;
+    m.episode = t.episode;
+    m.step = t.step;
+    m.observation = t.observation;
+    m.action = t.action;
+    m.reward = t.reward;
+    m.next_observation = t.next_observation;
+    m.terminal = t.terminal;
+    m.truncated = t.truncated;
+    pub.publish(m);
+    ros::WallDuration(0.0005).sleep();
+  }
+  ros::WallDuration(1.0).sleep();
+  ntk_sac::PretrainCritic srv = small_request("buffered.safetensors");
+  srv.request.bags.clear();
+  ASSERT_TRUE(ros::service::call(kService, srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  EXPECT_NE(srv.response.message.find("on 299 pairs"), std::string::npos)
+      << srv.response.message;
+  ASSERT_TRUE(fs::is_regular_file(srv.response.checkpoint));
+
+  // The same transitions as a bag give the same metrics (what `ntk_sac ntk` on that bag reports).
+  const std::string bag = dir_ + "/buffered.bag";
+  write_bag(bag, ts);
+  const ntk_sac::pretrain::Experience e = ntk_sac::bag::read_experience({bag});
+  const auto x = ntk_sac::pretrain::gather_rows<double>(
+      e.state_action, ntk_sac::pretrain::probe_indices(e, 16, -1));
+  auto critic = ntk_sac::pretrain::load_critic<double>(srv.response.checkpoint);
+  expect_metrics(srv.response.after, ntk_sac::pretrain::ntk_metrics(
+                                         ntk_sac::pretrain::ntk(critic.q[0], x)));
+
+  // A request of another task than the buffered experience is refused.
+  ntk_sac::PretrainCritic other = small_request("buffered_other.safetensors");
+  other.request.bags.clear();
+  other.request.task = "walker_walk";
+  expect_refused(other, "of task cartpole_swingup, not walker_walk");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "pretrain_node_test");
+  ros::NodeHandle nh;
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int result = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return result;
+}
