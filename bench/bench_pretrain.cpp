@@ -51,7 +51,7 @@ void BM_CriticSgdStep(benchmark::State& state) {
   const nn::MatrixF y = nn::MatrixF::Random(batch, 1);
   nn::Sgd<float> sgd(1e-4);
   nn::MatrixF g(batch, 1);
-  for (auto _ : state) {
+  auto step = [&] {
     for (auto& q : c.q) {
       q.zero_grad();
       g = (q.forward(x) - y) * (2.0f / float(batch));
@@ -59,7 +59,9 @@ void BM_CriticSgdStep(benchmark::State& state) {
       sgd.step(q.parameters(),
                nn::ConstVectorMap<float>(q.gradients().data(), q.gradients().size()));
     }
-  }
+  };
+  step();  // warm-up: first touch of the layer buffers, not timed (runs here are few iterations)
+  for (auto _ : state) step();
 }
 BENCHMARK(BM_CriticSgdStep)->Apply(configure);
 
@@ -96,13 +98,15 @@ void BM_PretrainStep(benchmark::State& state) {
                                                    pretrain::SurrogateObjective<T>(c.q[1])};
   pretrain::GaussianSource gauss(1);
   nn::Vector<T> u(Eigen::Index(c.q[0].num_parameters())), grad;
-  for (auto _ : state) {
+  auto step = [&] {
     for (int h = 0; h < 2; ++h) {
       gauss.fill(u);
       obj[std::size_t(h)].evaluate(c.q[std::size_t(h)], x2, u, {1, 1, 1e-4}, grad);
       c.q[std::size_t(h)].parameters() += T(1e-12) * grad;
     }
-  }
+  };
+  step();  // warm-up, as in BM_CriticSgdStep: allocation-free and fault-free from here on
+  for (auto _ : state) step();
 }
 BENCHMARK_TEMPLATE(BM_PretrainStep, float)->Apply(configure);
 BENCHMARK_TEMPLATE(BM_PretrainStep, double)->Apply(configure);

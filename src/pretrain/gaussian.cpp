@@ -43,11 +43,12 @@ void GaussianSource::fill(nn::Vector<T>& u) {
     u1_[i] = float((r >> 40) + 1) * scale;  // (0, 1]: log is finite
     u2_[i] = float((r >> 16) & 0xFFFFFF) * scale;
   }
-  // Box-Muller, vectorised by Eigen: one pair of normals per pair of uniforms.
-  const Eigen::ArrayXf radius = (-2.0f * u1_.log()).sqrt();
-  const Eigen::ArrayXf angle = 6.2831853071795864f * u2_;
-  u.head(half) = (radius * angle.cos()).template cast<T>().matrix();
-  u.tail(n - half) = (radius * angle.sin()).head(n - half).template cast<T>().matrix();
+  // Box-Muller, vectorised by Eigen: one pair of normals per pair of uniforms. In place in the
+  // members (radius over u1_, angle over u2_): no allocation once they have their size.
+  u1_ = (-2.0f * u1_.log()).sqrt();
+  u2_ *= 6.2831853071795864f;
+  u.head(half) = (u1_ * u2_.cos()).template cast<T>().matrix();
+  u.tail(n - half) = (u1_ * u2_.sin()).head(n - half).template cast<T>().matrix();
 }
 
 template void GaussianSource::fill<float>(nn::Vector<float>&);

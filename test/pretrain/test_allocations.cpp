@@ -1,0 +1,122 @@
+// The pretraining step allocates nothing after its first call (issue 5's speed brief: hot loops
+// allocate nothing after warm-up). Eigen allocates with std::malloc, not operator new, so this
+// binary replaces malloc and friends (as glibc allows: malloc, free, calloc, realloc and the
+// aligned forms, forwarding to glibc's own) and counts the calls made while counting is on.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdlib>
+#include <random>
+
+#include "ntk_sac/nn/init.h"
+#include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/pretrain/objective.h"
+
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void* __libc_memalign(std::size_t alignment, std::size_t size);
+void __libc_free(void* p);
+}
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+inline void count() {
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t size) {
+  count();
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  count();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) {
+  count();
+  return __libc_realloc(p, size);
+}
+void free(void* p) { __libc_free(p); }
+void* memalign(std::size_t alignment, std::size_t size) {
+  count();
+  return __libc_memalign(alignment, size);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  count();
+  return __libc_memalign(alignment, size);
+}
+int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
+  count();
+  void* p = __libc_memalign(alignment, size);
+  if (!p) return ENOMEM;
+  *out = p;
+  return 0;
+}
+}
+
+namespace ntk_sac::pretrain {
+namespace {
+
+// Allocations made by `steps` calls of f after a first (warm-up) call.
+template <typename F>
+long allocations_after_first(F&& f, int steps) {
+  f();
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < steps; ++i) f();
+  g_counting = false;
+  return g_allocations.load();
+}
+
+TEST(AllocationCounter, SeesEigenAllocations) {
+  volatile double sink = 0;
+  const long n = allocations_after_first(
+      [&] {
+        const nn::VectorD v = nn::VectorD::Constant(1000, 1.0);
+        sink = sink + v.sum();
+      },
+      2);
+  EXPECT_GE(n, 2);
+}
+
+template <typename T>
+void expect_allocation_free_steps(nn::ActivationKind act) {
+  auto net = nn::make_mlp<T>({6, {64, 48}, 1, act, false});
+  std::mt19937_64 rng(4);
+  net.initialize(nn::Init::kOrthogonal, rng);
+  SurrogateObjective<T> obj(net);
+  GaussianSource gauss(5);
+  nn::Vector<T> u(Eigen::Index(net.num_parameters())), grad;
+  // Not Matrix::Random: it draws from std::rand, which later tests of this binary depend on.
+  nn::Matrix<T> x2(2 * 32, 6);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (Eigen::Index i = 0; i < x2.size(); ++i) x2.data()[i] = T(unit(rng));
+  const ObjectiveCoefficients c{1, 1, 1e-4};
+  double j = 0;
+  const long n = allocations_after_first(
+      [&] {
+        gauss.fill(u);
+        j += obj.evaluate(net, x2, u, c, grad);
+        net.parameters() += T(1e-6) * grad;
+      },
+      3);
+  EXPECT_EQ(n, 0);
+  EXPECT_TRUE(std::isfinite(j));
+}
+
+TEST(SurrogateAllocations, NoneAfterTheFirstStepFloatReLU) {
+  expect_allocation_free_steps<float>(nn::ActivationKind::kReLU);
+}
+TEST(SurrogateAllocations, NoneAfterTheFirstStepDoubleTanh) {
+  expect_allocation_free_steps<double>(nn::ActivationKind::kTanh);
+}
+
+}  // namespace
+}  // namespace ntk_sac::pretrain
