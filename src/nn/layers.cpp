@@ -5,6 +5,25 @@
 #include "ntk_sac/nn/layer.h"
 
 namespace ntk_sac::nn {
+namespace {
+
+// Elementwise work on large batches runs on the BLAS threads too (the same OpenMP pool), so it
+// does not become the serial part of a two-threaded step; small batches stay on one thread.
+template <typename F>
+void for_row_blocks(Eigen::Index rows, Eigen::Index cols, F&& fn) {
+  const int threads = num_threads();
+  if (threads < 2 || rows * cols < (Eigen::Index(1) << 17)) {
+    fn(Eigen::Index(0), rows);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int t = 0; t < threads; ++t) {
+    const Eigen::Index begin = rows * t / threads, end = rows * (t + 1) / threads;
+    fn(begin, end - begin);
+  }
+}
+
+}  // namespace
 
 // ---- Linear ---------------------------------------------------------------------------------
 
@@ -30,7 +49,9 @@ void Linear<T>::initialize(Init scheme, std::mt19937_64& rng) {
 
 template <typename T>
 void Linear<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  out.rowwise() = ConstVectorMap<T>(b_, out_).transpose();
+  for_row_blocks(out.rows(), out.cols(), [&](Eigen::Index r, Eigen::Index n) {
+    out.middleRows(r, n).rowwise() = ConstVectorMap<T>(b_, out_).transpose();
+  });
   gemm<T>(false, true, int(in.rows()), out_, in_, T(1), in.data(), in_, w_, in_, T(1), out.data(),
           out_);
 }
@@ -54,24 +75,36 @@ void Linear<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
 
 template <typename T>
 void ReLU<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  out = in.cwiseMax(T(0));
+  for_row_blocks(in.rows(), in.cols(), [&](Eigen::Index r, Eigen::Index n) {
+    out.middleRows(r, n) = in.middleRows(r, n).cwiseMax(T(0));
+  });
 }
 
 template <typename T>
 void ReLU<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
                        Matrix<T>* grad_in, bool /*param_grads*/) {
-  if (grad_in) *grad_in = (out.array() > T(0)).select(grad_out, T(0));
+  if (!grad_in) return;
+  for_row_blocks(out.rows(), out.cols(), [&](Eigen::Index r, Eigen::Index n) {
+    grad_in->middleRows(r, n) =
+        (out.middleRows(r, n).array() > T(0)).select(grad_out.middleRows(r, n), T(0));
+  });
 }
 
 template <typename T>
 void Tanh<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  out = in.array().tanh();
+  for_row_blocks(in.rows(), in.cols(), [&](Eigen::Index r, Eigen::Index n) {
+    out.middleRows(r, n) = in.middleRows(r, n).array().tanh();
+  });
 }
 
 template <typename T>
 void Tanh<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
                        Matrix<T>* grad_in, bool /*param_grads*/) {
-  if (grad_in) *grad_in = grad_out.array() * (T(1) - out.array().square());
+  if (!grad_in) return;
+  for_row_blocks(out.rows(), out.cols(), [&](Eigen::Index r, Eigen::Index n) {
+    grad_in->middleRows(r, n) =
+        grad_out.middleRows(r, n).array() * (T(1) - out.middleRows(r, n).array().square());
+  });
 }
 
 // ---- LayerNorm ------------------------------------------------------------------------------
