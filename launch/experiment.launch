@@ -24,7 +24,7 @@
   <arg name="pretrain_epochs" default="0"/>  <!-- 0: the task preset (100) -->
   <arg name="pretrain_batch" default="0"/>   <!-- 0: the task preset (1024) -->
   <!-- Table A.1's lambda (1e-6) diverges within a few steps (docs/pretraining.md); 0: the preset -->
-  <arg name="pretrain_lr" default="3e-9"/>
+  <arg name="pretrain_lr" default="3.0e-9"/>
   <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/experiment"/>
   <arg name="required" default="true"/>     <!-- false in the rostest, which ends the launch itself -->
 

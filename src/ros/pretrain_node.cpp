@@ -239,6 +239,10 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   } catch (const std::exception& e) {
     return e.what();
   }
+  // Everything checked: a relative output may name subdirectories of output_dir.
+  std::error_code ec;
+  fs::create_directories(fs::path(output).parent_path(), ec);
+  if (ec) return "cannot create the directory of " + output + ": " + ec.message();
   return {};
 }
 

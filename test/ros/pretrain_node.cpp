@@ -25,7 +25,7 @@ using ntk_sac::test::Collector;
 
 namespace {
 
-const char* const kService = "/pretrain_node/pretrain_critic";
+const char* const kService = "/pretrain/pretrain_critic";
 
 /// Transitions of `episodes` random episodes of `task`, cut to the first `max` (0: all).
 std::vector<ntk_sac::pretrain::Transition> collect(const std::string& task, int episodes,
@@ -68,6 +68,11 @@ class PretrainNodeTest : public ::testing::Test {
   void SetUp() override {
     ASSERT_TRUE(ros::service::waitForService(kService, ros::Duration(20)));
     ASSERT_TRUE(ros::param::get("~output_dir", output_dir_));
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(10);
+    while (progress_.publishers() == 0 && ros::WallTime::now() < end)
+      ros::WallDuration(0.01).sleep();
+    ASSERT_GT(progress_.publishers(), 0u);
+    ros::WallDuration(0.2).sleep();
   }
 
   /// A small valid request on the small bag (tiny critic, finite learning rate).
@@ -96,14 +101,15 @@ class PretrainNodeTest : public ::testing::Test {
     EXPECT_TRUE(srv.response.checkpoint.empty());
     ros::WallDuration(0.2).sleep();
     EXPECT_EQ(progress_.size(), progress_before) << "a refused request published progress";
-    if (!out.empty() && fs::path(out).is_relative())
+    if (!out.empty() && fs::path(out).is_relative()) {
       EXPECT_FALSE(fs::exists(fs::path(output_dir_) / out));
+    }
   }
 
   static std::string dir_, small_bag_, large_bag_, other_bag_;
   ros::NodeHandle nh_;
   std::string output_dir_;
-  Collector<ntk_sac::PretrainProgress> progress_{nh_, "/pretrain_node/pretrain_progress"};
+  Collector<ntk_sac::PretrainProgress> progress_{nh_, "/pretrain/pretrain_progress"};
 };
 
 std::string PretrainNodeTest::dir_, PretrainNodeTest::small_bag_, PretrainNodeTest::large_bag_,
@@ -124,7 +130,8 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   const std::size_t progress_before = progress_.size();
   ASSERT_TRUE(ros::service::call(kService, srv));
   ASSERT_TRUE(srv.response.success) << srv.response.message;
-  const fs::path expected = fs::weakly_canonical(fs::path(output_dir_) / "small/critic.safetensors");
+  const fs::path expected =
+      fs::weakly_canonical(fs::path(output_dir_) / "small/critic.safetensors");
   EXPECT_EQ(srv.response.checkpoint, expected.string());
   ASSERT_TRUE(fs::is_regular_file(srv.response.checkpoint));
   EXPECT_GT(srv.response.wall_time, 0.0);
@@ -144,12 +151,13 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   const auto m = ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x));
   expect_metrics(srv.response.after, m);
 
-  // One progress message per epoch.
-  ASSERT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 2; },
-                               5.0, progress_before),
+  // One progress message for the initial critic (epoch 0), then one per epoch.
+  ASSERT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 2; }, 5.0,
+                               progress_before),
             0);
-  EXPECT_EQ(progress_.size() - progress_before, 2u);
-  const ntk_sac::PretrainProgress first = progress_.at(progress_before);
+  EXPECT_EQ(progress_.size() - progress_before, 3u);
+  EXPECT_EQ(progress_.at(progress_before).epoch, 0u);
+  const ntk_sac::PretrainProgress first = progress_.at(progress_before + 1);
   EXPECT_EQ(first.epoch, 1u);
   EXPECT_EQ(first.epochs, 2u);
   EXPECT_TRUE(std::isfinite(first.objective));
@@ -159,7 +167,7 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
 TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {
   ntk_sac::PretrainCritic srv = small_request("long.safetensors");
   srv.request.bags = {large_bag_};
-  srv.request.epochs = 40;
+  srv.request.epochs = 60;
   srv.request.batch = 16;
   const std::size_t progress_before = progress_.size();
   auto first = std::async(std::launch::async, [srv]() mutable {
@@ -167,7 +175,7 @@ TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {
     return std::make_pair(ok, srv.response);
   });
   // It is running once its first epoch is reported.
-  ASSERT_GE(progress_.wait_any(20.0, progress_before), true);
+  ASSERT_TRUE(progress_.wait_any(20.0, progress_before));
   ntk_sac::PretrainCritic second = small_request("second.safetensors");
   const ros::WallTime t0 = ros::WallTime::now();
   ASSERT_TRUE(ros::service::call(kService, second));
@@ -179,7 +187,10 @@ TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {
   const auto [ok, res] = first.get();
   ASSERT_TRUE(ok);
   EXPECT_TRUE(res.success) << res.message;
-  EXPECT_EQ(progress_.size() - progress_before, 40u);
+  EXPECT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 60; },
+                               5.0, progress_before),
+            0);
+  EXPECT_EQ(progress_.size() - progress_before, 61u);  // epoch 0 (the initial critic), 1..60
   // Free again afterwards.
   ntk_sac::PretrainCritic third = small_request("third.safetensors");
   ASSERT_TRUE(ros::service::call(kService, third));
@@ -284,8 +295,7 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
   srv.request.bags.clear();
   ASSERT_TRUE(ros::service::call(kService, srv));
   ASSERT_TRUE(srv.response.success) << srv.response.message;
-  EXPECT_NE(srv.response.message.find("on 299 pairs"), std::string::npos)
-      << srv.response.message;
+  EXPECT_NE(srv.response.message.find("on 299 pairs"), std::string::npos) << srv.response.message;
   ASSERT_TRUE(fs::is_regular_file(srv.response.checkpoint));
 
   // The same transitions as a bag give the same metrics (what `ntk_sac ntk` on that bag reports).
@@ -295,8 +305,8 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
   const auto x = ntk_sac::pretrain::gather_rows<double>(
       e.state_action, ntk_sac::pretrain::probe_indices(e, 16, -1));
   auto critic = ntk_sac::pretrain::load_critic<double>(srv.response.checkpoint);
-  expect_metrics(srv.response.after, ntk_sac::pretrain::ntk_metrics(
-                                         ntk_sac::pretrain::ntk(critic.q[0], x)));
+  expect_metrics(srv.response.after,
+                 ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x)));
 
   // A request of another task than the buffered experience is refused.
   ntk_sac::PretrainCritic other = small_request("buffered_other.safetensors");
