@@ -24,6 +24,29 @@ T param(const ros::NodeHandle& pnh, const std::string& name, const T& fallback) 
   return value;
 }
 
+/// Doubles also accept integers and numeric strings: roslaunch types a value like 1e-6 (no '.')
+/// as a string, and `_lr:=1e-6` on the command line does the same.
+template <>
+inline double param<double>(const ros::NodeHandle& pnh, const std::string& name,
+                            const double& fallback) {
+  if (!pnh.hasParam(name)) return fallback;
+  double value = 0;
+  int whole = 0;
+  std::string text;
+  if (pnh.getParam(name, value)) return value;
+  if (pnh.getParam(name, whole)) return whole;
+  if (pnh.getParam(name, text)) {
+    std::size_t used = 0;
+    try {
+      value = std::stod(text, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != 0 && used == text.size()) return value;
+  }
+  throw std::invalid_argument("parameter " + pnh.resolveName(name) + " must be a number");
+}
+
 /// Integer list parameter (e.g. hidden widths), or `fallback`. Also accepts a string "256,256" or
 /// "[256, 256]" (what `rosrun ... _hidden:=[256,256]` sets).
 inline std::vector<int> int_list_param(const ros::NodeHandle& pnh, const std::string& name,
