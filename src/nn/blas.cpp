@@ -16,8 +16,8 @@ namespace {
 enum { kRowMajor = 101, kNoTrans = 111, kTrans = 112 };
 using Sgemm = void (*)(int, int, int, int, int, int, float, const float*, int, const float*, int,
                        float, float*, int);
-using Dgemm = void (*)(int, int, int, int, int, int, double, const double*, int, const double*,
-                       int, double, double*, int);
+using Dgemm = void (*)(int, int, int, int, int, int, double, const double*, int, const double*, int,
+                       double, double*, int);
 
 struct OpenBlas {
   void* handle = nullptr;
@@ -49,7 +49,8 @@ bool verify(const OpenBlas& blas) {
 
 OpenBlas load_openblas() {
   OpenBlas blas;
-  if (const char* off = std::getenv("NTK_SAC_BLAS"); off && std::string(off) == "eigen") return blas;
+  if (const char* off = std::getenv("NTK_SAC_BLAS"); off && std::string(off) == "eigen")
+    return blas;
   // The machine-wide OPENBLAS_CORETYPE (set for old numpy builds) would force slower kernels on
   // this library too; NTK_SAC_OPENBLAS_CORETYPE chooses one explicitly, and verify() guards the
   // automatic choice.
@@ -59,16 +60,17 @@ OpenBlas load_openblas() {
     unsetenv("OPENBLAS_CORETYPE");
     unsetenv("OPENBLAS_L2_SIZE");
   }
-  for (const char* path : {"/usr/lib/x86_64-linux-gnu/openblas-openmp/libopenblas.so.0",
-                           "/usr/lib/aarch64-linux-gnu/openblas-openmp/libopenblas.so.0",
-                           "libopenblas.so.0"}) {
+  for (const char* path :
+       {"/usr/lib/x86_64-linux-gnu/openblas-openmp/libopenblas.so.0",
+        "/usr/lib/aarch64-linux-gnu/openblas-openmp/libopenblas.so.0", "libopenblas.so.0"}) {
     blas.handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (blas.handle) break;
   }
   if (!blas.handle) return blas;
   blas.sgemm = reinterpret_cast<Sgemm>(dlsym(blas.handle, "cblas_sgemm"));
   blas.dgemm = reinterpret_cast<Dgemm>(dlsym(blas.handle, "cblas_dgemm"));
-  blas.set_threads = reinterpret_cast<void (*)(int)>(dlsym(blas.handle, "openblas_set_num_threads"));
+  blas.set_threads =
+      reinterpret_cast<void (*)(int)>(dlsym(blas.handle, "openblas_set_num_threads"));
   blas.corename = reinterpret_cast<char* (*)()>(dlsym(blas.handle, "openblas_get_corename"));
   blas.config = reinterpret_cast<char* (*)()>(dlsym(blas.handle, "openblas_get_config"));
   if (!blas.sgemm || !blas.dgemm || !blas.set_threads) {

@@ -27,8 +27,8 @@ template <typename T>
 void Network<T>::add(std::unique_ptr<Layer<T>> layer, std::string name) {
   if (!layers_.empty() && layer->in_features() != out_features())
     throw std::invalid_argument("Network::add: layer " + layer->type() + " takes " +
-                                std::to_string(layer->in_features()) + " features, previous gives " +
-                                std::to_string(out_features()));
+                                std::to_string(layer->in_features()) +
+                                " features, previous gives " + std::to_string(out_features()));
   if (name.empty()) name = std::to_string(layers_.size());
   const Vector<T> old = parameters();
   size_ += layer->num_parameters();
@@ -86,11 +86,10 @@ const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
 template <typename T>
 void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool input_grad) {
   if (grad_output.rows() != acts_.back().rows() || grad_output.cols() != out_features())
-    throw std::invalid_argument("Network::backward: gradient is " +
-                                std::to_string(grad_output.rows()) + "x" +
-                                std::to_string(grad_output.cols()) + ", output is " +
-                                std::to_string(acts_.back().rows()) + "x" +
-                                std::to_string(out_features()));
+    throw std::invalid_argument(
+        "Network::backward: gradient is " + std::to_string(grad_output.rows()) + "x" +
+        std::to_string(grad_output.cols()) + ", output is " + std::to_string(acts_.back().rows()) +
+        "x" + std::to_string(out_features()));
   grads_acts_.back() = grad_output;
   for (int i = num_layers() - 1; i >= 0; --i) {
     Matrix<T>* grad_in = nullptr;

@@ -49,8 +49,8 @@ void check_gradients(Network<double>& net, int batch, double tol) {
       xp(r, c) += h;
       xm(r, c) -= h;
       const double numeric = (loss(net, xp, w) - loss(net, xm, w)) / (2 * h);
-      worst_input = std::max(worst_input, std::abs(numeric - analytic_input(r, c)) /
-                                              std::max(1.0, std::abs(numeric)));
+      worst_input = std::max(
+          worst_input, std::abs(numeric - analytic_input(r, c)) / std::max(1.0, std::abs(numeric)));
     }
   EXPECT_LT(worst_input, tol) << net.describe();
 }

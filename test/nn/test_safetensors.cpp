@@ -83,7 +83,9 @@ TEST_F(Checkpoint, HeaderFollowsTheFormat) {
   EXPECT_EQ(b.size() - 8 - n, net_.num_parameters() * sizeof(float));
 }
 
-TEST_F(Checkpoint, MissingFile) { expect_error((dir_ / "none.safetensors").string(), "cannot open"); }
+TEST_F(Checkpoint, MissingFile) {
+  expect_error((dir_ / "none.safetensors").string(), "cannot open");
+}
 
 TEST_F(Checkpoint, Truncated) {
   const std::string b = bytes();
