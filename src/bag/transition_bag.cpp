@@ -37,21 +37,6 @@ Msg to_message(const pretrain::Transition& t, const ros::Time& stamp, std::uint3
   return m;
 }
 
-pretrain::Transition from_message(const Msg& m, std::uint32_t source) {
-  pretrain::Transition t;
-  t.task = m.task;
-  t.episode = m.episode;
-  t.step = m.step;
-  t.observation = m.observation;
-  t.action = m.action;
-  t.reward = m.reward;
-  t.next_observation = m.next_observation;
-  t.terminal = m.terminal;
-  t.truncated = m.truncated;
-  t.source = source;
-  return t;
-}
-
 const std::string& msg_type() {
   static const std::string t = ros::message_traits::DataType<Msg>::value();
   return t;
@@ -259,6 +244,21 @@ Recovered scan(const std::string& path, const std::string& topic, std::int64_t c
 }
 
 }  // namespace
+
+pretrain::Transition from_message(const Msg& m, std::uint32_t source) {
+  pretrain::Transition t;
+  t.task = m.task;
+  t.episode = m.episode;
+  t.step = m.step;
+  t.observation = m.observation;
+  t.action = m.action;
+  t.reward = m.reward;
+  t.next_observation = m.next_observation;
+  t.terminal = m.terminal;
+  t.truncated = m.truncated;
+  t.source = source;
+  return t;
+}
 
 // ---- Writer ---------------------------------------------------------------------------------
 

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "ntk_sac/PretrainProgress.h"
+#include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/ros/params.h"
 
 namespace fs = std::filesystem;
@@ -89,18 +90,7 @@ std::vector<pretrain::Transition> read_transition_bag(const std::string& path,
       if (!t)
         throw std::invalid_argument("bag " + path + ": a message on " + m.getTopic() +
                                     " does not match ntk_sac/Transition");
-      pretrain::Transition p;
-      p.task = t->task;
-      p.episode = t->episode;
-      p.step = t->step;
-      p.observation = t->observation;
-      p.action = t->action;
-      p.reward = t->reward;
-      p.next_observation = t->next_observation;
-      p.terminal = t->terminal;
-      p.truncated = t->truncated;
-      p.source = source;
-      out.push_back(std::move(p));
+      out.push_back(bag::from_message(*t, source));
     }
   } catch (const rosbag::BagException& e) {
     throw std::invalid_argument("bag " + path + " is damaged: " + e.what());
@@ -155,18 +145,7 @@ void PretrainNode::on_transition(const ntk_sac::Transition::ConstPtr& t) {
     buffer_full_warned_ = true;
     return;
   }
-  pretrain::Transition p;
-  p.task = t->task;
-  p.episode = t->episode;
-  p.step = t->step;
-  p.observation = t->observation;
-  p.action = t->action;
-  p.reward = t->reward;
-  p.next_observation = t->next_observation;
-  p.terminal = t->terminal;
-  p.truncated = t->truncated;
-  p.source = 0;
-  buffer_.push_back(std::move(p));
+  buffer_.push_back(bag::from_message(*t, 0));
 }
 
 std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,

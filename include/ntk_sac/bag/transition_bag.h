@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "ntk_sac/Transition.h"
 #include "ntk_sac/pretrain/experience.h"
 
 namespace rosbag {
@@ -24,6 +25,9 @@ struct BagError : std::runtime_error {
 };
 
 inline const char* const kDefaultTopic = "/transition";
+
+/// The core's transition from a message; `source` tells which bag or stream it came from.
+pretrain::Transition from_message(const ntk_sac::Transition& m, std::uint32_t source);
 
 /// Writes transitions to `path` on `topic`, through `path`.active renamed on close() (as `rosbag
 /// record` does), so an interrupted run never leaves a half-written bag under the final name.
