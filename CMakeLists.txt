@@ -87,13 +87,17 @@ add_library(ntk_sac_bag ${bag_sources})
 target_link_libraries(ntk_sac_bag PUBLIC ntk_sac_pretrain ${catkin_LIBRARIES})
 add_dependencies(ntk_sac_bag ${PROJECT_NAME}_generate_messages_cpp)
 
+# Heap-allocation counting for benchmarks, tests and `ntk_sac bench` (interposes malloc; an
+# object library so that the interposition is always linked in, never into the core libraries).
+add_library(ntk_sac_allocation_counter OBJECT src/support/allocation_counter.cpp)
+
 # ---------------------------------------------------------------------------------------------
 # The `ntk_sac` command-line tool: the same core, in batch, without a ROS master.
 # ---------------------------------------------------------------------------------------------
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(ntk_sac_cli ${cli_sources})
 set_target_properties(ntk_sac_cli PROPERTIES OUTPUT_NAME ntk_sac)
-target_link_libraries(ntk_sac_cli ntk_sac_bag CLI11::CLI11)
+target_link_libraries(ntk_sac_cli ntk_sac_bag ntk_sac_allocation_counter CLI11::CLI11)
 target_compile_definitions(ntk_sac_cli PRIVATE NTK_SAC_HAVE_BAG=1)
 
 # ---------------------------------------------------------------------------------------------
@@ -121,7 +125,8 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(test_${subsystem} ${test_sources}
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     target_include_directories(test_${subsystem} PRIVATE test)
-    target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ${GTEST_MAIN_LIBRARIES})
+    target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
+      ${GTEST_MAIN_LIBRARIES})
   endforeach()
   foreach(graph_test agent_node pipeline pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
@@ -137,7 +142,7 @@ if(CATKIN_ENABLE_TESTING)
   set(benchmarks bench_pretrain bench_sac bench_tasks)
   foreach(bench ${benchmarks})
     add_executable(${bench} EXCLUDE_FROM_ALL bench/${bench}.cpp)
-    target_link_libraries(${bench} ntk_sac_bag benchmark::benchmark)
+    target_link_libraries(${bench} ntk_sac_bag ntk_sac_allocation_counter benchmark::benchmark)
     add_dependencies(benchmarks ${bench})
   endforeach()
   # Installed only if built (`make benchmarks`).

@@ -4,33 +4,12 @@
 // Shapes are walker's (obs 24, action 6). Counters: heap allocations per iteration (must be 0).
 #include <benchmark/benchmark.h>
 
-#include <atomic>
 #include <cstdlib>
 #include <random>
 
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/agent.h"
-
-// Every heap allocation of the process, Eigen's (malloc) included: malloc, calloc and realloc
-// are interposed and forwarded to glibc's own.
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}  // namespace
-extern "C" void* malloc(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t n, std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(n, size);
-}
-extern "C" void* realloc(void* p, std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, n);
-}
+#include "ntk_sac/support/allocation_counter.h"
 
 namespace ntk_sac::sac {
 namespace {
@@ -77,8 +56,8 @@ struct Fixture {
 };
 
 void report_allocations(benchmark::State& state, std::uint64_t before) {
-  state.counters["allocs_per_iter"] =
-      benchmark::Counter(double(g_allocations.load() - before), benchmark::Counter::kAvgIterations);
+  state.counters["allocs_per_iter"] = benchmark::Counter(
+      double(support::allocation_count() - before), benchmark::Counter::kAvgIterations);
 }
 
 // Args: hidden, batch, threads, parallel critics (0/1).
@@ -87,7 +66,7 @@ void BM_Update(benchmark::State& state) {
   Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
   std::int64_t t = 0;
   for (int i = 0; i < 3; ++i) f.step(t++);  // warm-up: buffers sized
-  const auto before = g_allocations.load();
+  const auto before = support::allocation_count();
   for (auto _ : state) f.step(t++);
   report_allocations(state, before);
 }
@@ -98,7 +77,7 @@ void BM_UpdateSampled(benchmark::State& state) {
   Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
   std::int64_t t = 0;
   for (int i = 0; i < 3; ++i) f.agent->update(t++);
-  const auto before = g_allocations.load();
+  const auto before = support::allocation_count();
   for (auto _ : state) f.agent->update(t++);
   report_allocations(state, before);
 }

@@ -6,10 +6,10 @@
 #include <random>
 #include <vector>
 
-#include "alloc_counter.h"
 #include "commands.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/support/allocation_counter.h"
 
 namespace ntk_sac::cli {
 namespace {
@@ -23,7 +23,7 @@ struct Timing {
 Timing time_it(const std::function<void()>& fn, int warmup, int reps) {
   for (int i = 0; i < warmup; ++i) fn();
   std::vector<double> ms(static_cast<std::size_t>(reps));
-  const auto allocs_before = allocation_count();
+  const auto allocs_before = support::allocation_count();
   for (int i = 0; i < reps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     fn();
@@ -31,7 +31,7 @@ Timing time_it(const std::function<void()>& fn, int warmup, int reps) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   Timing t;
-  t.allocations = allocation_count() - allocs_before;
+  t.allocations = support::allocation_count() - allocs_before;
   std::sort(ms.begin(), ms.end());
   t.median_ms = ms[ms.size() / 2];
   t.min_ms = ms.front();

@@ -1,11 +1,14 @@
 #include "ntk_sac/nn/blas.h"
 
 #include <dlfcn.h>
+#include <omp.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <type_traits>
 #include <vector>
 
 #include "ntk_sac/nn/tensor.h"
@@ -115,26 +118,69 @@ void eigen_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const 
     run(RowMap(a, m, k, Stride(lda)));
 }
 
+template <typename T>
+void serial_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
+                 const T* b, int ldb, T beta, T* c, int ldc) {
+  const auto& blas = openblas();
+  const int ta = trans_a ? kTrans : kNoTrans, tb = trans_b ? kTrans : kNoTrans;
+  if constexpr (std::is_same_v<T, float>) {
+    if (blas.sgemm)
+      return blas.sgemm(kRowMajor, ta, tb, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+  } else {
+    if (blas.dgemm)
+      return blas.dgemm(kRowMajor, ta, tb, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+  }
+  eigen_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+}
+
+// With several threads a large product is split into one block of C per thread, each computed
+// by a single-threaded BLAS call: measured ~10-15% faster than OpenBLAS's own threading on the
+// network's square shapes, which synchronises its threads inside each panel. Inside a parallel
+// region (e.g. the two critics on one core each) products stay on the calling thread.
+template <typename T>
+void split_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
+                const T* b, int ldb, T beta, T* c, int ldc) {
+  const int threads = g_threads;
+  const bool by_rows = m >= n;
+  const int extent = by_rows ? m : n;
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int t = 0; t < threads; ++t) {
+    // Blocks start on multiples of 16 rows/columns: whole SIMD panels for every thread.
+    const int begin = (extent * t / threads) & ~15,
+              end = t + 1 == threads ? extent : (extent * (t + 1) / threads) & ~15;
+    if (end <= begin) continue;
+    if (by_rows)
+      serial_gemm(trans_a, trans_b, end - begin, n, k, alpha,
+                  trans_a ? a + begin : a + std::size_t(begin) * lda, lda, b, ldb, beta,
+                  c + std::size_t(begin) * ldc, ldc);
+    else
+      serial_gemm(trans_a, trans_b, m, end - begin, k, alpha, a, lda,
+                  trans_b ? b + std::size_t(begin) * ldb : b + begin, ldb, beta, c + begin, ldc);
+  }
+}
+
+template <typename T>
+void dispatch_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
+                   const T* b, int ldb, T beta, T* c, int ldc) {
+  const double work = double(m) * n * k;
+  if (g_threads > 1 && !omp_in_parallel() && work >= (1 << 24) && std::max(m, n) >= 32 * g_threads)
+    split_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+  else
+    serial_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+}
+
 }  // namespace
 
 template <>
 void gemm<float>(bool trans_a, bool trans_b, int m, int n, int k, float alpha, const float* a,
                  int lda, const float* b, int ldb, float beta, float* c, int ldc) {
-  if (const auto& blas = openblas(); blas.sgemm)
-    blas.sgemm(kRowMajor, trans_a ? kTrans : kNoTrans, trans_b ? kTrans : kNoTrans, m, n, k, alpha,
-               a, lda, b, ldb, beta, c, ldc);
-  else
-    eigen_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+  dispatch_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
 }
 
 template <>
 void gemm<double>(bool trans_a, bool trans_b, int m, int n, int k, double alpha, const double* a,
                   int lda, const double* b, int ldb, double beta, double* c, int ldc) {
-  if (const auto& blas = openblas(); blas.dgemm)
-    blas.dgemm(kRowMajor, trans_a ? kTrans : kNoTrans, trans_b ? kTrans : kNoTrans, m, n, k, alpha,
-               a, lda, b, ldb, beta, c, ldc);
-  else
-    eigen_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+  dispatch_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
 }
 
 void set_num_threads(int threads) {

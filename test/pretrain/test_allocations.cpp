@@ -1,65 +1,14 @@
 // The pretraining step allocates nothing after its first call (issue 5's speed brief: hot loops
-// allocate nothing after warm-up). Eigen allocates with std::malloc, not operator new, so this
-// binary replaces malloc and friends (as glibc allows: malloc, free, calloc, realloc and the
-// aligned forms, forwarding to glibc's own) and counts the calls made while counting is on.
+// allocate nothing after warm-up). Every malloc of the process is counted
+// (ntk_sac_allocation_counter), Eigen's included.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cerrno>
-#include <cstdlib>
 #include <random>
 
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
 #include "ntk_sac/pretrain/objective.h"
-
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t n, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-void* __libc_memalign(std::size_t alignment, std::size_t size);
-void __libc_free(void* p);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(std::size_t size) {
-  count();
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  count();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t size) {
-  count();
-  return __libc_realloc(p, size);
-}
-void free(void* p) { __libc_free(p); }
-void* memalign(std::size_t alignment, std::size_t size) {
-  count();
-  return __libc_memalign(alignment, size);
-}
-void* aligned_alloc(std::size_t alignment, std::size_t size) {
-  count();
-  return __libc_memalign(alignment, size);
-}
-int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
-  count();
-  void* p = __libc_memalign(alignment, size);
-  if (!p) return ENOMEM;
-  *out = p;
-  return 0;
-}
-}
+#include "ntk_sac/support/allocation_counter.h"
 
 namespace ntk_sac::pretrain {
 namespace {
@@ -68,11 +17,9 @@ namespace {
 template <typename F>
 long allocations_after_first(F&& f, int steps) {
   f();
-  g_allocations = 0;
-  g_counting = true;
-  for (int i = 0; i < steps; ++i) f();
-  g_counting = false;
-  return g_allocations.load();
+  return long(support::allocations_during([&] {
+    for (int i = 0; i < steps; ++i) f();
+  }));
 }
 
 TEST(AllocationCounter, SeesEigenAllocations) {

@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -14,11 +13,10 @@
 #include <stdexcept>
 #include <string>
 
+#include "ntk_sac/support/allocation_counter.h"
 #include "ntk_sac/tasks/mujoco_support.h"
 #include "ntk_sac/tasks/task.h"
 #include "ntk_sac/tasks/tolerance.h"
-
-extern std::atomic<long> g_test_allocations;  // main.cpp
 
 namespace ntk_sac::tasks {
 namespace {
@@ -441,14 +439,15 @@ TEST(Instability, MujocoErrorsAreCaughtNotFatal) {
 }
 
 TEST(Step, AllocatesNothingOnTheHotPath) {
-  // Counted by the replaced global operator new in main.cpp (Eigen allocates through it too).
+  // Every malloc of the process is counted (ntk_sac_allocation_counter), Eigen's included.
   for (const std::string& name : task_names()) {
     auto task = make_task(name);
     const Eigen::VectorXf action = Eigen::VectorXf::Constant(task->action_dim(), 0.3f);
     task->step(action);
-    const long before = g_test_allocations.load();
-    for (int t = 0; t < 200; ++t) task->step(action);
-    EXPECT_EQ(g_test_allocations.load() - before, 0) << name;
+    const auto allocations = support::allocations_during([&] {
+      for (int t = 0; t < 200; ++t) task->step(action);
+    });
+    EXPECT_EQ(allocations, 0u) << name;
   }
 }
 
