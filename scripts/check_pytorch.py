@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Loads an ntk_sac critic file into pytorch_sac's DoubleQCritic and checks it against ntk_sac.
 
 Reads the safetensors file with json + torch only, load_state_dict(strict=True) into the

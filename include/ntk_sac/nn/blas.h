@@ -13,7 +13,9 @@ template <typename T>
 void gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda, const T* b,
           int ldb, T beta, T* c, int ldc);
 
-/// Threads used by matrix products (1 = the caller's thread only).
+/// Threads used by matrix products (1 = the caller's thread only). With more, a large product is
+/// split into one block of C per thread (each a single-threaded BLAS call); inside an OpenMP
+/// parallel region products stay on the calling thread.
 void set_num_threads(int threads);
 int num_threads();
 

@@ -1,0 +1,34 @@
+<launch>
+  <!-- The PyTorch reference learner (scripts/pytorch_sac_agent.py, pytorch_sac's semantics) on
+       ntk_sac's sim_node in lockstep, to compare with `ntk_sac train` on the same task:
+         roslaunch ntk_sac pytorch_reference.launch task:=cartpole_balance steps:=30000 seed:=1 \
+             out:=/tmp/torch_balance_s1
+       OUT/eval.csv has the columns of `ntk_sac train`. Needs python3-torch, which
+       scripts/install_deps.sh installs with its bench option. -->
+  <arg name="task" default="cartpole_balance"/>
+  <arg name="seed" default="1"/>
+  <arg name="steps" default="30000"/>
+  <arg name="hidden" default="[256, 256]"/>
+  <arg name="batch" default="256"/>
+  <arg name="eval_every" default="5000"/>
+  <arg name="eval_episodes" default="10"/>
+  <arg name="threads" default="1"/>
+  <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference"/>
+
+  <node pkg="ntk_sac" type="sim_node" name="sim" output="screen">
+    <rosparam command="load" file="$(find ntk_sac)/config/sim.yaml"/>
+    <param name="task" value="$(arg task)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="publish_tf" value="false"/>
+  </node>
+  <node pkg="ntk_sac" type="pytorch_sac_agent.py" name="agent" output="screen" required="true">
+    <param name="seed" value="$(arg seed)"/>
+    <param name="steps" value="$(arg steps)"/>
+    <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
+    <param name="batch" value="$(arg batch)"/>
+    <param name="eval_every" value="$(arg eval_every)"/>
+    <param name="eval_episodes" value="$(arg eval_episodes)"/>
+    <param name="threads" value="$(arg threads)"/>
+    <param name="out" value="$(arg out)"/>
+  </node>
+</launch>
