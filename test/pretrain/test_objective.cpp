@@ -5,7 +5,10 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <memory>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
@@ -161,11 +164,70 @@ TEST(FiniteDifferenceAccuracy, DoubleStaysAccurateAtTableA1Mu) {
     }
 }
 
-class ExactGradient : public ::testing::TestWithParam<nn::ActivationKind> {};
+// The exact objective's batched gradient (R-operator, one tangent pass) against central
+// differences of the closed-form value and against the per-pair Hessian-vector products, for
+// tiny double MLPs with ReLU, Tanh, and LayerNorm before either.
+struct ExactCase {
+  nn::ActivationKind activation;
+  bool layer_norm;
+};
 
-TEST_P(ExactGradient, MatchesFiniteDifferencesOfEq9) {
-  auto net = tiny(GetParam(), 17);
-  const nn::MatrixD x2 = nn::MatrixD::Random(2 * 5, 4);
+std::string exact_case_name(const ::testing::TestParamInfo<ExactCase>& info) {
+  return nn::to_string(info.param.activation) + (info.param.layer_norm ? "LayerNorm" : "");
+}
+
+nn::Network<double> tiny_exact(const ExactCase& p, std::uint64_t seed) {
+  auto net = nn::make_mlp<double>({4, {6, 5}, 1, p.activation, p.layer_norm});
+  std::mt19937_64 rng(seed);
+  net.initialize(nn::Init::kPyTorchDefault, rng);
+  if (p.layer_norm) {
+    // Away from LayerNorm's initial gain 1, bias 0, so that the gain's tangent terms matter.
+    std::uniform_real_distribution<double> u(-0.5, 0.5);
+    for (const auto& np : net.named_parameters())
+      if (net.layer(std::stoi(np.name)).type() == "layer_norm")
+        for (std::size_t k = 0; k < np.size; ++k)
+          net.parameters()[Eigen::Index(np.offset + k)] += u(rng);
+  }
+  return net;
+}
+
+nn::MatrixD uniform_rows(Eigen::Index rows, Eigen::Index cols, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  nn::MatrixD x(rows, cols);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = u(rng);
+  return x;
+}
+
+// b pairs [x; x'] whose ReLU pre-activations are all at least `margin` from the kink: the
+// per-pair reference differentiates gradients with a step of 1e-4 in parameter space, which
+// across a kink measures the jump, not the Hessian (a test-only selection, row by row).
+nn::MatrixD pairs_away_from_kinks(nn::Network<double>& net, int b, double margin,
+                                  std::mt19937_64& rng) {
+  nn::MatrixD x2(2 * b, net.in_features());
+  int kept = 0;
+  while (kept < b) {
+    const nn::MatrixD cand = uniform_rows(2, net.in_features(), rng);
+    net.forward(cand);
+    double closest = 1e300;
+    for (int l = 0; l < net.num_layers(); ++l)
+      if (net.layer(l).type() == "relu")
+        closest = std::min(closest, net.activation(l).cwiseAbs().minCoeff());
+    if (closest < margin) continue;
+    x2.row(kept) = cand.row(0);
+    x2.row(b + kept) = cand.row(1);
+    ++kept;
+  }
+  return x2;
+}
+
+class ExactGradient : public ::testing::TestWithParam<ExactCase> {};
+
+TEST_P(ExactGradient, BatchedMatchesFiniteDifferencesOfEq9) {
+  auto net = tiny_exact(GetParam(), 17);
+  ASSERT_TRUE(ExactObjective::batched(net));
+  const int b = 5;
+  std::mt19937_64 rng(31);
+  const nn::MatrixD x2 = uniform_rows(2 * b, 4, rng);
   const ObjectiveCoefficients c{1.3, 0.6, 0};
   ExactObjective obj(net);
   nn::VectorD grad;
@@ -174,8 +236,9 @@ TEST_P(ExactGradient, MatchesFiniteDifferencesOfEq9) {
   // The value from the closed form equals the definition on the full NTK.
   const nn::MatrixD k = ntk_naive(net, x2);
   double ref = 0;
-  for (int i = 0; i < 5; ++i) ref += c.a * k(i, i) - c.b * std::abs(k(i, 5 + i));
-  EXPECT_NEAR(j, ref / 5, 1e-12 * std::abs(ref));
+  for (int i = 0; i < b; ++i) ref += c.a * k(i, i) - c.b * std::abs(k(i, b + i));
+  EXPECT_NEAR(j, ref / b, 1e-12 * std::abs(ref));
+  // Central differences of the value, step 1e-6: truncation ~1e-12, rounding ~1e-10 relative.
   const double h = 1e-6;
   double worst = 0, scale = grad.cwiseAbs().maxCoeff();
   for (Eigen::Index i = 0; i < grad.size(); ++i) {
@@ -185,11 +248,102 @@ TEST_P(ExactGradient, MatchesFiniteDifferencesOfEq9) {
     const double fd = (ExactObjective::value(p, x2, c) - ExactObjective::value(m, x2, c)) / (2 * h);
     worst = std::max(worst, std::abs(fd - grad[i]));
   }
-  EXPECT_LT(worst, 1e-5 * scale) << "max |grad| " << scale;
+  std::printf("[ measure  ] batched vs finite differences: max error / max |grad| %.1e\n",
+              worst / scale);
+  EXPECT_LT(worst, 1e-6 * scale) << "max |grad| " << scale;
 }
 
-INSTANTIATE_TEST_SUITE_P(Activations, ExactGradient,
-                         ::testing::Values(nn::ActivationKind::kReLU, nn::ActivationKind::kTanh));
+TEST_P(ExactGradient, BatchedMatchesPerPairHessianVectorProducts) {
+  // Wider and more pairs than above, a repeated evaluation (buffers reused) and a second batch
+  // size (buffers resized). Both signs of g . g' occur in the Tanh cases (counted below); the
+  // ReLU kernels here are positive (the last layer alone gives h . h' + 1 >= 1).
+  auto net = nn::make_mlp<double>({7, {16, 12}, 1, GetParam().activation, GetParam().layer_norm});
+  std::mt19937_64 rng(23);
+  net.initialize(nn::Init::kOrthogonal, rng);
+  ExactObjective obj(net), ref_obj(net);
+  int negative = 0;
+  for (int b : {24, 24, 9}) {
+    const nn::MatrixD x2 = pairs_away_from_kinks(net, b, 1e-2, rng);
+    const ObjectiveCoefficients c{0.8, 1.7, 0};
+    nn::VectorD grad, ref;
+    const nn::MatrixD k = ntk(net, x2);
+    for (int i = 0; i < b; ++i) negative += k(i, b + i) < 0;
+    const double j = obj.evaluate(net, x2, c, grad);
+    const double j_ref = ref_obj.evaluate_per_pair(net, x2, c, ref);
+    EXPECT_NEAR(j, j_ref, 1e-12 * std::abs(j_ref));
+    // The reference's own error: the truncation of central differences of gradients with step
+    // 1e-4 in parameter space (measured up to ~1e-6 relative with Tanh and LayerNorm, ~1e-12
+    // with ReLU, whose Hessian-vector products are piecewise constant along the step).
+    const double scale = ref.cwiseAbs().maxCoeff(), err = (grad - ref).cwiseAbs().maxCoeff();
+    std::printf("[ measure  ] batch %d, batched vs per pair: max error / max |grad| %.1e\n", b,
+                err / scale);
+    EXPECT_LT(err, 1e-5 * scale) << "batch " << b;
+  }
+  if (GetParam().activation == nn::ActivationKind::kTanh) {
+    EXPECT_GT(negative, 0);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Layers, ExactGradient,
+                         ::testing::Values(ExactCase{nn::ActivationKind::kReLU, false},
+                                           ExactCase{nn::ActivationKind::kTanh, false},
+                                           ExactCase{nn::ActivationKind::kReLU, true},
+                                           ExactCase{nn::ActivationKind::kTanh, true}),
+                         exact_case_name);
+
+// A parameterised layer the batched path does not know (y = s * x, one parameter s):
+// evaluate() falls back to the per-pair path and stays correct.
+class Scale : public nn::Layer<double> {
+ public:
+  explicit Scale(int n) : n_(n) {}
+  std::string type() const override { return "test_scale"; }
+  int in_features() const override { return n_; }
+  int out_features() const override { return n_; }
+  std::vector<nn::ParameterShape> parameter_shapes() const override { return {{"s", {1}}}; }
+  void bind(double* params, double* grads) override {
+    s_ = params;
+    ds_ = grads;
+  }
+  void forward(const nn::MatrixD& in, nn::MatrixD& out) override { out = *s_ * in; }
+  void backward(const nn::MatrixD& in, const nn::MatrixD&, const nn::MatrixD& grad_out,
+                nn::MatrixD* grad_in, bool param_grads) override {
+    if (param_grads) *ds_ += in.cwiseProduct(grad_out).sum();
+    if (grad_in) *grad_in = *s_ * grad_out;
+  }
+  std::unique_ptr<nn::Layer<double>> clone() const override { return std::make_unique<Scale>(n_); }
+
+ private:
+  int n_;
+  double *s_ = nullptr, *ds_ = nullptr;
+};
+
+TEST(ExactGradientFallback, UnknownLayerUsesPerPairPath) {
+  auto net = nn::make_mlp<double>({4, {6}, 1, nn::ActivationKind::kTanh, false});
+  nn::Network<double> with_scale;
+  for (int i = 0; i < net.num_layers(); ++i) {
+    with_scale.add(net.layer(i).clone());
+    if (i == 1) with_scale.add(std::make_unique<Scale>(6));
+  }
+  std::mt19937_64 rng(4);
+  with_scale.initialize(nn::Init::kPyTorchDefault, rng);
+  with_scale.parameters()[Eigen::Index(4 * 6 + 6)] = 1.3;  // s
+  ASSERT_FALSE(ExactObjective::batched(with_scale));
+  const nn::MatrixD x2 = uniform_rows(2 * 4, 4, rng);
+  const ObjectiveCoefficients c{1, 1, 0};
+  ExactObjective obj(with_scale);
+  nn::VectorD grad;
+  obj.evaluate(with_scale, x2, c, grad);
+  const double h = 1e-6;
+  double worst = 0, scale = grad.cwiseAbs().maxCoeff();
+  for (Eigen::Index i = 0; i < grad.size(); ++i) {
+    nn::Network<double> p(with_scale), m(with_scale);
+    p.parameters()[i] += h;
+    m.parameters()[i] -= h;
+    const double fd = (ExactObjective::value(p, x2, c) - ExactObjective::value(m, x2, c)) / (2 * h);
+    worst = std::max(worst, std::abs(fd - grad[i]));
+  }
+  EXPECT_LT(worst, 1e-5 * scale) << "max |grad| " << scale;
+}
 
 TEST(GaussianSource, MomentsAndDeterminism) {
   GaussianSource a(7), b(7);

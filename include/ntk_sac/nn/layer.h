@@ -143,6 +143,7 @@ class LayerNorm : public Layer<T> {
   }
   /// Normalised input and 1/sigma of the last forward (the NTK of a LayerNorm needs them).
   const Matrix<T>& normalized() const { return xhat_; }
+  const Vector<T>& inv_std() const { return rstd_; }
 
  private:
   int features_;

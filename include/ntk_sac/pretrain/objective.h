@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <random>
+#include <vector>
 
 #include "ntk_sac/nn/network.h"
 
@@ -40,11 +41,17 @@ class SurrogateObjective {
   nn::VectorD d_;
 };
 
-/// The exact objective Eq. 9 on a batch: the value from the closed-form NTK entries (no Jacobian),
-/// the gradient (1/B) sum_i [H_i (2 a g_i - b s_i g'_i) + H'_i (-b s_i g_i)] (s_i = sgn(g_i.g'_i))
-/// from Hessian-vector products by central differences of per-sample gradients, in double. The
-/// directions differ per sample, so this is a loop over the batch: expensive by construction
-/// (that is the paper's point), use it to compare cost and effect.
+/// The exact objective Eq. 9 on a batch, in double. Value: the closed-form NTK entries K_ii and
+/// K_ii' (no Jacobian). Gradient: (1/B) sum_r H_r v_r over the 2B rows, with the per-row
+/// directions v_i = 2 a g_i - b s_i g'_i, v'_i = -b s_i g_i (s_i = sgn(g_i . g'_i)), H_r the
+/// Hessian of Q at row r. It is computed batched and exactly (no finite differences) by one
+/// forward-over-reverse pass (Pearlmutter's R-operator) with a different parameter tangent per
+/// row: each v_r is, per Linear layer, alpha_r delta_i h_i^T + beta_r delta'_i h'_i^T (plus the
+/// bias and LayerNorm terms), so W v_r x and v_r^T delta reduce to row-wise dot products of the
+/// first pass's activations and deltas, and the summed gradient of every layer is one GEMM pair.
+/// Cost: one forward and one backward of the 2B rows (the value) plus one tangent forward and one
+/// tangent backward (~3 GEMMs per Linear layer): about 3x a plain forward + backward of 2B rows.
+/// Networks with a layer other than linear, relu, tanh, layer_norm use evaluate_per_pair().
 class ExactObjective {
  public:
   explicit ExactObjective(const nn::Network<double>& net) : twin_(net) {}
@@ -53,9 +60,28 @@ class ExactObjective {
   /// Value only (closed form, batched).
   static double value(nn::Network<double>& net, const nn::MatrixD& x2,
                       const ObjectiveCoefficients& c);
+  /// Whether evaluate() is batched for this architecture (every layer linear, relu, tanh or
+  /// layer_norm).
+  static bool batched(const nn::Network<double>& net);
+  /// The same objective and gradient by a loop over the pairs: per-sample gradients and
+  /// Hessian-vector products by central differences of them (step 1e-4 / |v| along each v).
+  /// Any layer type; O(B) passes of one row each. The reference the batched gradient is tested
+  /// against, and the fallback for layers the batched path does not know.
+  double evaluate_per_pair(nn::Network<double>& net, const nn::MatrixD& x2,
+                           const ObjectiveCoefficients& c, nn::VectorD& grad);
 
  private:
-  nn::Network<double> twin_;
+  void normalized_tangent(const nn::LayerNorm<double>& ln, const nn::MatrixD& t);  // xhat_dot_
+  void gamma_tangent(const nn::LayerNorm<double>& ln, const nn::MatrixD& d);       // gamma_dot_
+
+  nn::Network<double> twin_;  ///< theta +- eps v of evaluate_per_pair()
+  // Work space of the batched gradient, reused while the batch size stays the same.
+  nn::MatrixD ones_;
+  nn::VectorD self_, cross_, alpha_, beta_, coef_top_, coef_bottom_;
+  nn::VectorD mean_[5];
+  std::vector<std::size_t> offsets_;
+  std::vector<nn::MatrixD> tangent_;  ///< forward tangents R{h} of every activation
+  nn::MatrixD back_, back_next_, xhat_dot_, gamma_dot_;
 };
 
 /// Fills u with N(0, 1) draws, fast (xoshiro256+ and a vectorised Box-Muller): U spans every
