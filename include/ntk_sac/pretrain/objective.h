@@ -46,11 +46,13 @@ class SurrogateObjective {
 /// directions v_i = 2 a g_i - b s_i g'_i, v'_i = -b s_i g_i (s_i = sgn(g_i . g'_i)), H_r the
 /// Hessian of Q at row r. It is computed batched and exactly (no finite differences) by one
 /// forward-over-reverse pass (Pearlmutter's R-operator) with a different parameter tangent per
-/// row: each v_r is, per Linear layer, alpha_r delta_i h_i^T + beta_r delta'_i h'_i^T (plus the
-/// bias and LayerNorm terms), so W v_r x and v_r^T delta reduce to row-wise dot products of the
-/// first pass's activations and deltas, and the summed gradient of every layer is one GEMM pair.
-/// Cost: one forward and one backward of the 2B rows (the value) plus one tangent forward and one
-/// tangent backward (~3 GEMMs per Linear layer): about 3x a plain forward + backward of 2B rows.
+/// row: each v_r is, per Linear layer, V_r = alpha_r delta_i h_i^T + beta_r delta'_i h'_i^T (plus
+/// the bias and LayerNorm terms), so V_r h_r and V_r^T delta_r reduce to row-wise dot products of
+/// the first pass's activations and deltas, and the summed gradient of a layer is two GEMMs.
+/// Passes over the 2B rows: forward and backward (they also give the value), tangent forward,
+/// tangent backward. Cost: six GEMMs of 2B x n x n per hidden Linear layer, the arithmetic of a
+/// J_SUR step in double (measured: about its time, ~2.3x the float J_SUR step; 0.75 s for both
+/// heads of a 1024 x 2 critic at batch 1024 on one core, ~60x less than evaluate_per_pair()).
 /// Networks with a layer other than linear, relu, tanh, layer_norm use evaluate_per_pair().
 class ExactObjective {
  public:
