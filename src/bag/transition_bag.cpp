@@ -218,8 +218,9 @@ Recovered scan(const std::string& path, const std::string& topic, std::int64_t c
         std::memcpy(&id, rec->header["conn"].data(),
                     std::min<std::size_t>(4, rec->header["conn"].size()));
         const auto c = conns.find(id);
-        if (c == conns.end() || c->second.first != topic) continue;
-        check_connection(path, topic, c->second.second, md5s[id]);
+        if (c == conns.end()) continue;
+        if (topic.empty() ? c->second.second != msg_type() : c->second.first != topic) continue;
+        check_connection(path, c->second.first, c->second.second, md5s[id]);
         Msg m;
         try {
           ros::serialization::IStream s(
@@ -335,18 +336,25 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
       open_error = e.what();
     }
     if (indexed) {
-      rosbag::View view(bag, rosbag::TopicQuery(options.topic));
+      const bool any_topic = options.topic.empty();
+      rosbag::View view;
+      if (any_topic)
+        view.addQuery(bag, rosbag::TypeQuery(msg_type()));
+      else
+        view.addQuery(bag, rosbag::TopicQuery(options.topic));
       if (view.size() == 0)
-        throw BagError(path + ": no messages on topic " + options.topic +
+        throw BagError(path + ": " +
+                       (any_topic ? "no " + msg_type() + " messages on any topic"
+                                  : "no messages on topic " + options.topic) +
                        " (topics: " + topics_of(bag) + ")");
       for (const auto* c : view.getConnections())
-        check_connection(path, options.topic, c->datatype, c->md5sum);
+        check_connection(path, c->topic, c->datatype, c->md5sum);
       try {
         for (const rosbag::MessageInstance& mi : view) {
           if (!room()) break;
           const auto m = mi.instantiate<Msg>();
           if (!m)
-            throw BagError(path + ": a message on " + options.topic + " is not a " + msg_type());
+            throw BagError(path + ": a message on " + mi.getTopic() + " is not a " + msg_type());
           take(*m);
         }
       } catch (const BagError&) {
@@ -363,8 +371,8 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
     const Recovered rec = scan(path, options.topic, cap);
     if (rec.messages.empty())
       throw BagError(path + ": truncated or damaged (" + open_error + ") and no transitions on " +
-                     options.topic + " could be recovered" +
-                     (rec.stopped.empty() ? "" : ": " + rec.stopped));
+                     (options.topic.empty() ? std::string("any topic") : options.topic) +
+                     " could be recovered" + (rec.stopped.empty() ? "" : ": " + rec.stopped));
     for (const auto& m : rec.messages) take(m);
     result.warnings.push_back(path + ": not readable by rosbag (" + open_error + "); recovered " +
                               std::to_string(rec.messages.size()) + " transitions from the first " +

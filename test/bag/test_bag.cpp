@@ -124,6 +124,38 @@ TEST_F(BagTest, SeveralBagsKeepTheirEpisodesApartAndCapsCount) {
                   "no messages on topic /elsewhere (topics: /transition (ntk_sac/Transition))");
 }
 
+TEST_F(BagTest, AnyTopicReadsEveryTransitionTopic) {
+  // As `rosbag record` writes a namespaced topic: an empty topic takes every ntk_sac/Transition.
+  {
+    TransitionBagWriter w(path("ns.bag"), "/collect/transition");
+    for (const auto& t : episodes("toy", 2)) w.write(t);
+    w.close();
+  }
+  ReadOptions any;
+  any.topic = "";
+  EXPECT_EQ(read_transitions({path("ns.bag")}, any).transitions.size(), 40u);
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("ns.bag")}); }),
+                  "no messages on topic /transition (topics: /collect/transition");
+  // Unindexed, too.
+  const auto size = fs::file_size(path("ns.bag"));
+  std::vector<char> bytes(size);
+  std::ifstream(path("ns.bag"), std::ios::binary).read(bytes.data(), std::streamsize(size));
+  std::ofstream(path("cut.bag"), std::ios::binary).write(bytes.data(), std::streamsize(size - 50));
+  const auto cut = read_transitions({path("cut.bag")}, any);
+  EXPECT_GT(cut.transitions.size(), 0u);
+  EXPECT_EQ(cut.warnings.size(), 1u);
+  // A bag without any transition names what it holds.
+  {
+    rosbag::Bag b(path("s.bag"), rosbag::bagmode::Write);
+    std_msgs::String s;
+    s.data = "hello";
+    b.write("/chatter", ros::Time(1), s);
+  }
+  const auto err = error_of([&] { read_transitions({path("s.bag")}, any); });
+  EXPECT_CONTAINS(err, path("s.bag") + ": no ntk_sac/Transition messages on any topic");
+  EXPECT_CONTAINS(err, "/chatter (std_msgs/String)");
+}
+
 TEST_F(BagTest, WrongMessageType) {
   {
     rosbag::Bag b(path("s.bag"), rosbag::bagmode::Write);

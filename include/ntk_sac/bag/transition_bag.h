@@ -51,6 +51,8 @@ class TransitionBagWriter {
 };
 
 struct ReadOptions {
+  /// Topic to read; empty: every topic carrying ntk_sac/Transition (e.g. `transition`, as
+  /// `rosbag record transition` names it in a bag).
   std::string topic = kDefaultTopic;
   std::int64_t max_transitions = 0;  ///< 0: all
   std::string task;                  ///< expected task; empty: that of the first message
@@ -62,9 +64,10 @@ struct ReadResult {
 };
 
 /// Reads the transitions of every bag in order. Throws BagError naming the bag for: a missing or
-/// unreadable file, a file that is not a bag, no messages on the topic, another message type on
-/// it, another task than expected, dimensions that differ between messages or from the task's,
-/// a truncated bag from which nothing could be recovered.
+/// unreadable file, a file that is not a bag, no messages on the topic (or, with an empty topic,
+/// no ntk_sac/Transition at all), another message type on it, another task than expected,
+/// dimensions that differ between messages or from the task's, non-finite observations or
+/// actions, a truncated bag from which nothing could be recovered.
 ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOptions& options = {});
 
 /// read_transitions, then pretrain::make_experience (pairs within each bag's episodes).
