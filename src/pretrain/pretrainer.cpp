@@ -10,6 +10,7 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "ntk_sac/pretrain/objective.h"
 
@@ -113,13 +114,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Metrics of a head as it is saved (float32 parameters), so they equal `ntk_sac ntk` on the file.
+// The NTK of a head as it is saved (float32 parameters), so it equals `ntk_sac ntk` on the file.
 template <typename T>
-NtkMetrics saved_head_metrics(const CriticSpec& spec, const nn::Network<T>& head,
+nn::MatrixD saved_head_kernel(const CriticSpec& spec, const nn::Network<T>& head,
                               const nn::MatrixD& probe) {
   auto net = nn::make_mlp<double>(spec.mlp());
   net.parameters() = head.parameters().template cast<float>().template cast<double>();
-  return ntk_metrics(ntk(net, probe));
+  return ntk(net, probe);
 }
 
 template <typename T>
@@ -168,9 +169,11 @@ PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<
 
   const auto probe_idx = probe_indices(ex, cfg.probe_n, cfg.probe_seed);
   const nn::MatrixD probe = gather_rows<double>(ex.state_action, probe_idx);
-  auto measure = [&](EpochProgress& p, std::array<NtkMetrics, 2>& full) {
+  auto measure = [&](EpochProgress& p, std::array<NtkMetrics, 2>& full,
+                     std::array<nn::MatrixD, 2>& kernels) {
     for (int h = 0; h < 2; ++h) {
-      full[std::size_t(h)] = saved_head_metrics(critic.spec, critic.q[std::size_t(h)], probe);
+      kernels[std::size_t(h)] = saved_head_kernel(critic.spec, critic.q[std::size_t(h)], probe);
+      full[std::size_t(h)] = ntk_metrics(kernels[std::size_t(h)]);
       p.heads[std::size_t(h)].mean_diagonal = full[std::size_t(h)].mean_diagonal;
       p.heads[std::size_t(h)].mean_abs_off_diagonal = full[std::size_t(h)].mean_abs_off_diagonal;
     }
@@ -178,8 +181,9 @@ PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<
 
   EpochProgress p0;
   p0.epochs = cfg.epochs;
-  measure(p0, result.before);
+  measure(p0, result.before, result.kernel_before);
   result.after = result.before;
+  result.kernel_after = result.kernel_before;
   p0.seconds = elapsed();
   result.history.push_back(p0);
   save(0);
@@ -276,7 +280,8 @@ PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<
     }
     prog.steps = result.steps / 2;
     std::array<NtkMetrics, 2> metrics;
-    measure(prog, metrics);
+    std::array<nn::MatrixD, 2> kernels;
+    measure(prog, metrics, kernels);
     for (int h = 0; h < 2; ++h) {
       const auto& m = metrics[std::size_t(h)];
       if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
@@ -294,6 +299,7 @@ PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<
       return result;
     }
     result.after = metrics;
+    result.kernel_after = std::move(kernels);
     prog.seconds = elapsed();
     result.history.push_back(prog);
     save(epoch);

@@ -1,18 +1,16 @@
 #include "ntk_sac/ros/pretrain_node.h"
 
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <set>
 #include <stdexcept>
 
 #include "ntk_sac/PretrainProgress.h"
 #include "ntk_sac/bag/transition_bag.h"
+#include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/ros/params.h"
+#include "ntk_sac/tasks/image.h"
 
 namespace fs = std::filesystem;
 
@@ -59,43 +57,6 @@ PretrainNodeParams PretrainNodeParams::from_ros(const ros::NodeHandle& pnh) {
   require(p.probe_n >= 2, pnh, "probe_n", "must be >= 2");
   require(p.buffer_capacity >= 0, pnh, "buffer_capacity", "must be >= 0");
   return p;
-}
-
-std::vector<pretrain::Transition> read_transition_bag(const std::string& path,
-                                                      std::uint32_t source) {
-  if (!fs::is_regular_file(path)) throw std::invalid_argument("bag " + path + " does not exist");
-  rosbag::Bag bag;
-  try {
-    bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::invalid_argument("bag " + path + " cannot be read: " + e.what());
-  }
-  std::vector<pretrain::Transition> out;
-  rosbag::View view(bag, rosbag::TypeQuery("ntk_sac/Transition"));
-  if (view.size() == 0) {
-    std::set<std::string> types;
-    rosbag::View all(bag);
-    for (const rosbag::ConnectionInfo* c : all.getConnections())
-      types.insert(c->topic + " (" + c->datatype + ")");
-    std::string listed;
-    for (const auto& t : types) listed += (listed.empty() ? "" : ", ") + t;
-    throw std::invalid_argument(
-        "bag " + path + " holds no ntk_sac/Transition messages" +
-        (listed.empty() ? std::string(" (it is empty)") : "; it has " + listed));
-  }
-  out.reserve(view.size());
-  try {
-    for (const rosbag::MessageInstance& m : view) {
-      ntk_sac::Transition::ConstPtr t = m.instantiate<ntk_sac::Transition>();
-      if (!t)
-        throw std::invalid_argument("bag " + path + ": a message on " + m.getTopic() +
-                                    " does not match ntk_sac/Transition");
-      out.push_back(bag::from_message(*t, source));
-    }
-  } catch (const rosbag::BagException& e) {
-    throw std::invalid_argument("bag " + path + " is damaged: " + e.what());
-  }
-  return out;
 }
 
 std::string resolve_output(const std::string& output_dir, const std::string& output) {
@@ -150,7 +111,8 @@ void PretrainNode::on_transition(const ntk_sac::Transition::ConstPtr& t) {
 
 std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
                                   pretrain::PretrainConfig& config,
-                                  pretrain::Experience& experience) {
+                                  pretrain::Experience& experience, std::string& heatmap,
+                                  std::vector<std::string>& warnings) {
   for (double v : {req.a, req.b, req.mu, req.lr}) {
     if (!std::isfinite(v) || v < 0)
       return "a, b, mu and lr must be finite and >= 0 (0: the preset's value)";
@@ -164,25 +126,33 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   if (output.empty()) {
     return "output " + req.output + " is outside the output directory " + params_.output_dir;
   }
+  heatmap.clear();
+  if (!req.heatmap.empty()) {
+    heatmap = resolve_output(params_.output_dir, req.heatmap);
+    if (heatmap.empty())
+      return "heatmap " + req.heatmap + " is outside the output directory " + params_.output_dir;
+  }
   if (!req.init_checkpoint.empty() && !fs::is_regular_file(req.init_checkpoint)) {
     return "init_checkpoint " + req.init_checkpoint + " does not exist";
   }
-  // Experience: bags, or the buffer.
-  std::vector<pretrain::Transition> transitions;
+  // Experience: bags (through the bag library, every ntk_sac/Transition topic), or the buffer.
   try {
     if (req.bags.empty()) {
-      std::lock_guard<std::mutex> lock(buffer_mutex_);
-      transitions = buffer_;
+      std::vector<pretrain::Transition> transitions;
+      {
+        std::lock_guard<std::mutex> lock(buffer_mutex_);
+        transitions = buffer_;
+      }
       if (transitions.empty())
         return "no bags given and no transitions buffered from " + transition_sub_.getTopic();
+      experience = pretrain::make_experience(transitions);
     } else {
-      for (std::size_t i = 0; i < req.bags.size(); ++i) {
-        auto part = read_transition_bag(req.bags[i], static_cast<std::uint32_t>(i));
-        transitions.insert(transitions.end(), std::make_move_iterator(part.begin()),
-                           std::make_move_iterator(part.end()));
-      }
+      bag::ReadOptions options;
+      options.topic.clear();  // any topic: rosbag record writes e.g. `transition`
+      options.task = req.task;
+      experience = bag::read_experience(std::vector<std::string>(req.bags.begin(), req.bags.end()),
+                                        options, &warnings);
     }
-    experience = pretrain::make_experience(transitions);
   } catch (const std::exception& e) {
     return e.what();
   }
@@ -222,6 +192,10 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   std::error_code ec;
   fs::create_directories(fs::path(output).parent_path(), ec);
   if (ec) return "cannot create the directory of " + output + ": " + ec.message();
+  if (!heatmap.empty()) {
+    fs::create_directories(fs::path(heatmap).parent_path(), ec);
+    if (ec) return "cannot create the directory of " + heatmap + ": " + ec.message();
+  }
   return {};
 }
 
@@ -241,12 +215,15 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
   const auto start = std::chrono::steady_clock::now();
   pretrain::PretrainConfig config;
   pretrain::Experience experience;
-  const std::string problem = prepare(req, config, experience);
+  std::string heatmap;
+  std::vector<std::string> warnings;
+  const std::string problem = prepare(req, config, experience, heatmap, warnings);
   if (!problem.empty()) {
     res.message = "refused: " + problem;
     ROS_WARN("pretrain_node: %s", res.message.c_str());
     return true;
   }
+  for (const auto& w : warnings) ROS_WARN("pretrain_node: %s", w.c_str());
   ROS_INFO("pretrain_node: %lld pairs of %s, a %g b %g mu %g lr %g, %d epochs of batch %d -> %s",
            static_cast<long long>(experience.num_pairs()), experience.task.c_str(), config.a,
            config.b, config.mu, config.lr, config.epochs, config.batch, config.out_path.c_str());
@@ -273,7 +250,15 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
     res.checkpoint = result.checkpoint;
     res.before = to_msg(result.before[0]);
     res.after = to_msg(result.after[0]);
+    if (result.ok() && !heatmap.empty()) {
+      // Before | after, each panel on its own colour scale (as `ntk_sac ntk --png`).
+      tasks::write_png(heatmap,
+                       pretrain::kernel_heatmap({result.kernel_before[0], result.kernel_after[0]}));
+      res.heatmap = heatmap;
+    }
+    for (const auto& w : warnings) res.message += "; warning: " + w;
   } catch (const std::exception& e) {
+    res.success = false;
     res.message = e.what();
   }
   res.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

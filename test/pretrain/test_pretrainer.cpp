@@ -228,6 +228,12 @@ TEST(Pretrain, AscendsTheSurrogateAndWritesALoadableCheckpoint) {
   const auto m = ntk_metrics(ntk(c.q[1], probe));
   EXPECT_DOUBLE_EQ(m.mean_diagonal, r.after[1].mean_diagonal);
   EXPECT_DOUBLE_EQ(m.ratio, r.after[1].ratio);
+  // So is the reported kernel (what the heatmaps draw), and "before" is the initial one's.
+  const nn::MatrixD k = ntk(c.q[1], probe);
+  ASSERT_EQ(r.kernel_after[1].rows(), 16);
+  EXPECT_LE((r.kernel_after[1] - k).cwiseAbs().maxCoeff(), 1e-12 * k.cwiseAbs().maxCoeff());
+  EXPECT_DOUBLE_EQ(ntk_metrics(r.kernel_before[0]).mean_diagonal, r.before[0].mean_diagonal);
+  EXPECT_DOUBLE_EQ(ntk_metrics(r.kernel_after[0]).mean_diagonal, r.after[0].mean_diagonal);
   // Continuing from the file with 0 epochs changes nothing.
   auto again = small_config("");
   again.init_path = out;

@@ -2,6 +2,7 @@
 // experience bags (bag library, random policy) into a temporary directory.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <rosbag/bag.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "graph_helpers.h"
+#include "ntk_sac/Action.h"
 #include "ntk_sac/PretrainCritic.h"
 #include "ntk_sac/PretrainProgress.h"
 #include "ntk_sac/Transition.h"
@@ -19,6 +21,7 @@
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/tasks/image.h"
 
 namespace fs = std::filesystem;
 using ntk_sac::test::Collector;
@@ -41,10 +44,17 @@ std::vector<ntk_sac::pretrain::Transition> collect(const std::string& task, int 
   return out;
 }
 
-void write_bag(const std::string& path, const std::vector<ntk_sac::pretrain::Transition>& ts) {
-  ntk_sac::bag::TransitionBagWriter w(path);
+void write_bag(const std::string& path, const std::vector<ntk_sac::pretrain::Transition>& ts,
+               const std::string& topic = ntk_sac::bag::kDefaultTopic) {
+  ntk_sac::bag::TransitionBagWriter w(path, topic);
   for (const auto& t : ts) w.write(t);
   w.close();
+}
+
+/// The first `bytes` bytes of `from` (a bag cut short, as by a crash or a full disk).
+void truncate_copy(const std::string& from, const std::string& to, std::uintmax_t bytes) {
+  fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+  fs::resize_file(to, bytes);
 }
 
 class PretrainNodeTest : public ::testing::Test {
@@ -127,6 +137,7 @@ void expect_metrics(const ntk_sac::NtkMetrics& got, const ntk_sac::pretrain::Ntk
 
 TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   ntk_sac::PretrainCritic srv = small_request("small/critic.safetensors");
+  srv.request.heatmap = "small/ntk_before_after.png";
   const std::size_t progress_before = progress_.size();
   ASSERT_TRUE(ros::service::call(kService, srv));
   ASSERT_TRUE(srv.response.success) << srv.response.message;
@@ -150,6 +161,17 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   EXPECT_EQ(critic.spec.action_dim, 1);
   const auto m = ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x));
   expect_metrics(srv.response.after, m);
+
+  // The heatmap: two 16 x 16 panels (before | after), as `ntk_sac ntk --png` draws them.
+  EXPECT_EQ(srv.response.heatmap,
+            fs::weakly_canonical(fs::path(output_dir_) / "small/ntk_before_after.png").string());
+  ASSERT_TRUE(fs::is_regular_file(srv.response.heatmap));
+  auto init = ntk_sac::pretrain::make_critic<double>(critic.spec, 7);
+  const ntk_sac::tasks::Image want = ntk_sac::pretrain::kernel_heatmap(
+      {ntk_sac::pretrain::ntk(init.q[0], x), ntk_sac::pretrain::ntk(critic.q[0], x)});
+  const ntk_sac::tasks::Image got = ntk_sac::tasks::read_png(srv.response.heatmap);
+  EXPECT_EQ(got.width, want.width);
+  EXPECT_EQ(got.height, want.height);
 
   // One progress message for the initial critic (epoch 0), then one per epoch.
   ASSERT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 2; }, 5.0,
@@ -229,10 +251,11 @@ TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {
     srv.request.activation = "sigmoid";
     expect_refused(srv, "sigmoid");
   }
+  // Bags are read by the bag library (bag::read_experience): its messages name the bag.
   {
     auto srv = small_request("missing.safetensors");
     srv.request.bags = {dir_ + "/does_not_exist.bag"};
-    expect_refused(srv, "does not exist");
+    expect_refused(srv, dir_ + "/does_not_exist.bag: no such bag file");
   }
   {
     auto srv = small_request("not_a_bag.safetensors");
@@ -242,17 +265,59 @@ TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {
     std::fputs("not a bag\n", f);
     std::fclose(f);
     srv.request.bags = {junk};
-    expect_refused(srv, "cannot be read");
+    expect_refused(srv, junk + ": not a rosbag v2.0 file");
+  }
+  {
+    // A bag without ntk_sac/Transition messages names what it holds.
+    auto srv = small_request("no_transitions.safetensors");
+    const std::string path = dir_ + "/actions.bag";
+    {
+      rosbag::Bag b(path, rosbag::bagmode::Write);
+      ntk_sac::Action a;
+      a.action = {0.5f};
+      b.write("/action", ros::Time(1), a);
+    }
+    srv.request.bags = {path};
+    expect_refused(srv, path +
+                            ": no ntk_sac/Transition messages on any topic (topics: /action "
+                            "(ntk_sac/Action))");
+  }
+  {
+    // Cut inside the file header: nothing can be recovered.
+    auto srv = small_request("stub.safetensors");
+    const std::string stub = dir_ + "/stub.bag";
+    truncate_copy(small_bag_, stub, 100);
+    srv.request.bags = {stub};
+    expect_refused(srv, stub + ": truncated or damaged");
+  }
+  {
+    auto srv = small_request("nan.safetensors");
+    auto ts = collect("cartpole_swingup", 1, 50, 4);
+    ts[7].observation[2] = std::numeric_limits<float>::quiet_NaN();
+    const std::string path = dir_ + "/nan.bag";
+    write_bag(path, ts);
+    srv.request.bags = {path};
+    expect_refused(srv, path + ": message 7 has a non-finite observation");
   }
   {
     auto srv = small_request("other_task.safetensors");
     srv.request.bags = {other_bag_};
-    expect_refused(srv, "of task pendulum_swingup, not cartpole_swingup");
+    expect_refused(srv, other_bag_ +
+                            ": message 0 is of task 'pendulum_swingup', expected "
+                            "'cartpole_swingup' (as requested)");
   }
   {
     auto srv = small_request("mixed.safetensors");
+    srv.request.task.clear();  // the first bag's task is expected of the second
     srv.request.bags = {small_bag_, other_bag_};
-    expect_refused(srv, "");
+    expect_refused(srv, other_bag_ +
+                            ": message 0 is of task 'pendulum_swingup', expected "
+                            "'cartpole_swingup' (as the first message)");
+  }
+  {
+    auto srv = small_request("heatmap_outside.safetensors");
+    srv.request.heatmap = "../outside.png";
+    expect_refused(srv, "heatmap ../outside.png is outside the output directory");
   }
   {
     auto srv = small_request("/tmp/ntk_sac_rostest_outside.safetensors");
@@ -269,6 +334,30 @@ TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {
     srv.request.init_checkpoint = dir_ + "/no_such_critic.safetensors";
     expect_refused(srv, "does not exist");
   }
+}
+
+TEST_F(PretrainNodeTest, NamespacedAndTruncatedBagsAreRead) {
+  // On another topic than /transition (rosbag record in ns collect writes `transition`), then cut
+  // short: the bag library reads what it can, and the response carries its warning.
+  const std::string full = dir_ + "/namespaced.bag";
+  write_bag(full, collect("cartpole_swingup", 1, 400, 6), "/collect/transition");
+  ntk_sac::PretrainCritic srv = small_request("namespaced.safetensors");
+  srv.request.bags = {full};
+  ASSERT_TRUE(ros::service::call(kService, srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  EXPECT_NE(srv.response.message.find("on 399 pairs"), std::string::npos) << srv.response.message;
+  EXPECT_EQ(srv.response.message.find("warning"), std::string::npos) << srv.response.message;
+
+  const std::string cut = dir_ + "/namespaced_cut.bag";
+  truncate_copy(full, cut, fs::file_size(full) * 6 / 10);
+  ntk_sac::PretrainCritic part = small_request("namespaced_cut.safetensors");
+  part.request.bags = {cut};
+  ASSERT_TRUE(ros::service::call(kService, part));
+  ASSERT_TRUE(part.response.success) << part.response.message;
+  EXPECT_NE(part.response.message.find("warning: " + cut + ": not readable by rosbag"),
+            std::string::npos)
+      << part.response.message;
+  EXPECT_TRUE(fs::is_regular_file(part.response.checkpoint));
 }
 
 TEST_F(PretrainNodeTest, BufferedTransitions) {

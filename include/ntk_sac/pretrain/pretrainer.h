@@ -85,6 +85,9 @@ struct PretrainResult {
   Status status = Status::kDone;
   std::string message;
   std::array<NtkMetrics, 2> before, after;  ///< per head, on the probe batch
+  /// The NTK of each head on the probe batch (as saved, float32) before and after: what
+  /// `ntk_sac ntk --critic <file> --n probe_n` computes on the files; kernel_heatmap() draws them.
+  std::array<nn::MatrixD, 2> kernel_before, kernel_after;
   std::vector<EpochProgress> history;
   double seconds = 0;
   std::int64_t steps = 0;

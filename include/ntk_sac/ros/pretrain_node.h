@@ -1,15 +1,19 @@
 // pretrain_node: critic conditioning (Algorithm 1, pretrain/pretrainer.h) as the ROS service
 // ~pretrain_critic (ntk_sac/PretrainCritic.srv).
 //
-// Experience comes from the request's bags, or, when it names none, from the ntk_sac/Transition
-// messages the node has buffered from `transition` (so `rosbag play experience.bag` replays a bag
-// into it, and a live sim_node feeds it). Every check happens before any work: a second request
-// while one runs, bad numbers, a missing or wrong bag, an output path outside `output_dir`, an
-// unreadable init checkpoint are refused with success = false and a message. Fields left at zero
-// are filled from the task preset config/tasks/<task>.yaml (Table A.1), then from the core
-// defaults. The service runs on its own callback queue with two threads: a running pretraining
-// never blocks the transition subscriber, and a second request gets its refusal at once. Progress
-// (one message per epoch) on ~pretrain_progress. Parameters: config/pretrain.yaml.
+// Experience comes from the request's bags (the bag library's bag::read_experience: every
+// ntk_sac/Transition topic, type/md5, task, dimensions and finite values checked, a truncated bag
+// read up to the damage), or, when it names none, from the ntk_sac/Transition messages the node
+// has buffered from `transition` (so `rosbag play experience.bag` replays a bag into it, and a
+// live sim_node feeds it). With `heatmap` set, the NTK heatmaps of head 1 before and after are
+// written as one PNG (pretrain::kernel_heatmap of the result's kernels). Every check happens before
+// any work: a second request while one runs, bad numbers, a missing or wrong bag, an output path
+// outside `output_dir`, an unreadable init checkpoint are refused with success = false and a
+// message. Fields left at zero are filled from the task preset config/tasks/<task>.yaml (Table
+// A.1), then from the core defaults. The service runs on its own callback queue with two threads: a
+// running pretraining never blocks the transition subscriber, and a second request gets its refusal
+// at once. Progress (one message per epoch) on ~pretrain_progress. Parameters:
+// config/pretrain.yaml.
 #pragma once
 
 #include <ros/callback_queue.h>
@@ -41,11 +45,6 @@ struct PretrainNodeParams {
   static PretrainNodeParams from_ros(const ros::NodeHandle& pnh);
 };
 
-/// Reads every ntk_sac/Transition of `path` (any topic); throws std::invalid_argument naming the
-/// bag if it cannot be opened or holds none.
-std::vector<pretrain::Transition> read_transition_bag(const std::string& path,
-                                                      std::uint32_t source);
-
 /// `output` resolved against `output_dir` (relative paths are inside it); empty if the result
 /// lies outside output_dir.
 std::string resolve_output(const std::string& output_dir, const std::string& output);
@@ -58,9 +57,11 @@ class PretrainNode {
  private:
   bool on_pretrain(ntk_sac::PretrainCritic::Request& req, ntk_sac::PretrainCritic::Response& res);
   void on_transition(const ntk_sac::Transition::ConstPtr& msg);
-  /// Checks and builds the config and experience; returns an error message or "".
+  /// Checks and builds the config and experience; returns an error message or "". Warnings of
+  /// the bag reader (e.g. a truncated bag) are appended to `warnings`.
   std::string prepare(const ntk_sac::PretrainCritic::Request& req, pretrain::PretrainConfig& config,
-                      pretrain::Experience& experience);
+                      pretrain::Experience& experience, std::string& heatmap,
+                      std::vector<std::string>& warnings);
 
   ros::NodeHandle nh_, pnh_;
   PretrainNodeParams params_;
