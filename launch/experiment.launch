@@ -1,14 +1,19 @@
 <launch>
-  <!-- The whole pipeline in one roslaunch (the paper's experiment, small by default):
+  <!-- The whole pipeline in one roslaunch (the paper's experiment, small by default: the README's
+       main job, a few minutes on 2 cores):
        1. collect: `episodes` random-policy episodes on sim_node (ns collect), recorded to
-          $(arg run_dir)/experience_<stamp>.bag and buffered by the pretraining node;
-       2. pretrain: experiment_node calls /pretrain/pretrain_critic on the buffered transitions
-          (task presets fill the zeros) -> $(arg run_dir)/pretrained_critic.safetensors;
-       3. train: SAC from the pretrained critic (ns pretrained) and from a random critic (ns random),
-          side by side, each with its own sim_node; curves in sac_pretrained/eval.csv and
-          sac_random/eval.csv, episode/training statistics bags next to them;
-       4. experiment_node writes summary.yaml (NTK metrics before/after, final evals) and ends the
-          launch; every rosbag record gets SIGINT and closes its bag.
+          $(arg run_dir)/experience_<stamp>.bag and buffered by the pretraining node; once they are
+          done experiment_node stops that recorder, which closes the bag;
+       2. pretrain: experiment_node writes the initial critic critic_init.safetensors (seed, hidden)
+          and calls /pretrain/pretrain_critic from it on the buffered transitions (task presets fill
+          the zeros) -> pretrained_critic.safetensors and the NTK heatmaps (head 1, 64 pairs)
+          before | after, ntk_before_after.png;
+       3. train: SAC from the pretrained critic (ns pretrained) and from critic_init.safetensors, the
+          same critic before pretraining (ns random), side by side, each with its own sim_node;
+          curves in sac_pretrained/eval.csv and sac_random/eval.csv, the critic each run started
+          from in sac_*/critic_init.safetensors, episode/training statistics bags next to them;
+       4. experiment_node stops the statistics recorders (their bags close), writes summary.yaml
+          (NTK metrics before/after, final evaluations, the bags) and ends the launch.
          roslaunch ntk_sac experiment.launch run_dir:=/tmp/ntk_run steps:=20000 -->
   <arg name="task" default="cartpole_swingup"/>
   <arg name="seed" default="1"/>
@@ -17,11 +22,11 @@
   <arg name="hidden" default="[256, 256]"/>
   <arg name="activation" default="relu"/>
   <arg name="batch" default="256"/>
-  <arg name="steps" default="20000"/>
+  <arg name="steps" default="15000"/>
   <arg name="num_seed_steps" default="5000"/>
-  <arg name="eval_every" default="10000"/>
+  <arg name="eval_every" default="2500"/>
   <arg name="eval_episodes" default="5"/>
-  <arg name="pretrain_epochs" default="0"/>  <!-- 0: the task preset (100) -->
+  <arg name="pretrain_epochs" default="10"/>  <!-- 0: the task preset (100) -->
   <arg name="pretrain_batch" default="0"/>   <!-- 0: the task preset (1024) -->
   <!-- Table A.1's lambda (1e-6) diverges within a few steps (docs/pretraining.md); 0: the preset -->
   <arg name="pretrain_lr" default="3.0e-9"/>
@@ -81,7 +86,7 @@
     <arg name="num_seed_steps" value="$(arg num_seed_steps)"/>
     <arg name="eval_every" value="$(arg eval_every)"/>
     <arg name="eval_episodes" value="$(arg eval_episodes)"/>
-    <arg name="autostart" value="false"/>  <!-- starts with the pretrained one (~start) -->
+    <arg name="autostart" value="false"/>  <!-- starts when experiment_node loads critic_init -->
     <arg name="run_dir" value="$(arg run_dir)/sac_random"/>
     <arg name="required" value="false"/>
     <arg name="publish_clock" value="false"/>
@@ -96,5 +101,6 @@
     <param name="lr" value="$(arg pretrain_lr)"/>
     <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
     <param name="activation" value="$(arg activation)"/>
+    <param name="stop_recorders" value="true"/>  <!-- closes each bag once its part is done -->
   </node>
 </launch>

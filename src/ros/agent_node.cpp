@@ -140,6 +140,16 @@ void AgentNode::on_task_info(const ntk_sac::TaskInfo::ConstPtr& msg) {
 
 void AgentNode::on_observation(const ntk_sac::Observation::ConstPtr& msg) {
   if (!agent_ || !started_ || done_) return;
+  if (!init_saved_ && !params_.out_dir.empty()) {
+    // The critic this run starts from, before any update (see the header).
+    init_saved_ = true;
+    const std::string path = (fs::path(params_.out_dir) / "critic_init.safetensors").string();
+    try {
+      sac::save_critic(path, agent_->critic(), {{"task", info_.task}, {"step", "0"}});
+    } catch (const std::exception& e) {
+      ROS_ERROR("agent_node: cannot write %s: %s", path.c_str(), e.what());
+    }
+  }
   const ntk_sac::Observation& o = *msg;
   if (o.observation.size() != info_.obs_dim) {
     ROS_WARN_THROTTLE(1.0, "agent_node: observation of size %zu, expected %u", o.observation.size(),

@@ -1,14 +1,19 @@
 #include "ntk_sac/ros/experiment_node.h"
 
-#include <std_srvs/Trigger.h>
+#include <ros/master.h>
+#include <ros/network.h>
+#include <xmlrpcpp/XmlRpcClient.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
 #include "ntk_sac/GetTaskInfo.h"
 #include "ntk_sac/LoadCritic.h"
 #include "ntk_sac/PretrainCritic.h"
+#include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/ros/params.h"
+#include "ntk_sac/tasks/task.h"
 
 namespace fs = std::filesystem;
 
@@ -32,15 +37,99 @@ void write_metrics(std::ofstream& out, const char* name, const ntk_sac::NtkMetri
       << ", effective_rank: " << m.effective_rank << "}\n";
 }
 
+// Asks the node `name` to shut down through its XML-RPC API, as `rosnode kill` does.
+bool shutdown_node(const std::string& name, std::string& error) {
+  XmlRpc::XmlRpcValue args, result, payload;
+  args[0] = ros::this_node::getName();
+  args[1] = name;
+  if (!ros::master::execute("lookupNode", args, result, payload, false)) {
+    error = "the master does not know " + name;
+    return false;
+  }
+  std::string host;
+  std::uint32_t port = 0;
+  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port)) {
+    error = "bad URI of " + name;
+    return false;
+  }
+  XmlRpc::XmlRpcClient client(host.c_str(), static_cast<int>(port), "/");
+  XmlRpc::XmlRpcValue request, response;
+  request[0] = ros::this_node::getName();
+  request[1] = std::string("experiment_node: the bag is complete");
+  const bool ok = client.execute("shutdown", request, response);
+  client.close();
+  if (!ok) error = "the shutdown call to " + name + " failed";
+  return ok;
+}
+
+// The newest closed bag <dir>/<prefix>*.bag written since `since` (rosbag record names them by
+// their start time), "" while there is none or one is still .active.
+std::string closed_bag(const std::string& dir, const std::string& prefix,
+                       fs::file_time_type since) {
+  std::string bag;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const auto written = fs::last_write_time(e.path(), ec);
+    if (ec || written < since) continue;
+    if (name.size() > 7 && name.compare(name.size() - 7, 7, ".active") == 0) return {};
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".bag") == 0 && e.path().string() > bag)
+      bag = e.path().string();
+  }
+  return bag;
+}
+
 }  // namespace
 
-ExperimentNode::ExperimentNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh) {
+std::string ExperimentNode::stop_recorder(const std::string& node, const std::string& dir,
+                                          const std::string& prefix) {
+  const std::string name = nh_.resolveName(node);
+  std::string error;
+  if (!shutdown_node(name, error)) {
+    ROS_ERROR("experiment: cannot stop %s: %s", name.c_str(), error.c_str());
+    return {};
+  }
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(60);
+  while (ros::ok() && !stop_ && ros::WallTime::now() < end) {
+    const std::string bag = closed_bag(dir, prefix, started_);
+    if (!bag.empty()) {
+      ROS_INFO("experiment: %s stopped, %s closed", name.c_str(), bag.c_str());
+      return bag;
+    }
+    ros::WallDuration(0.1).sleep();
+  }
+  ROS_ERROR("experiment: %s did not close a %s*.bag in %s", name.c_str(), prefix.c_str(),
+            dir.c_str());
+  return {};
+}
+
+std::string ExperimentNode::write_initial_critic() {
+  const tasks::TaskSpec task = tasks::task_spec(param(pnh_, "task", std::string()));
+  pretrain::CriticSpec spec;
+  spec.obs_dim = task.obs_dim;
+  spec.action_dim = task.action_dim;
+  spec.hidden = int_list_param(pnh_, "hidden", spec.hidden);
+  const std::string activation = param(pnh_, "activation", std::string());
+  spec.activation = nn::parse_activation(activation.empty() ? "relu" : activation);
+  auto critic =
+      pretrain::make_critic<float>(spec, static_cast<std::uint64_t>(param(pnh_, "seed", 0)));
+  critic.metadata["task"] = task.name;
+  const std::string path = (fs::path(run_dir_) / "critic_init.safetensors").string();
+  pretrain::save_critic(path, critic);
+  ROS_INFO("experiment: initial critic (%s) -> %s", spec.describe().c_str(), path.c_str());
+  return path;
+}
+
+ExperimentNode::ExperimentNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), started_(fs::file_time_type::clock::now() - std::chrono::seconds(5)) {
   run_dir_ = param(pnh_, "run_dir", std::string("/tmp/ntk_sac_experiment"));
   collect_ns_ = param(pnh_, "collect_ns", std::string("collect"));
   pretrain_service_ = param(pnh_, "pretrain_service", std::string("pretrain/pretrain_critic"));
   pretrained_ns_ = param(pnh_, "pretrained_ns", std::string("pretrained"));
   random_ns_ = param(pnh_, "random_ns", std::string("random"));
   timeout_ = param(pnh_, "timeout", 0.0);
+  stop_recorders_ = param(pnh_, "stop_recorders", true);
   fs::create_directories(run_dir_);
   worker_ = std::thread([this] { run(); });
 }
@@ -62,6 +151,7 @@ bool ExperimentNode::wait_collection() {
     if (ros::service::call(service, info) && info.response.done) {
       ROS_INFO("experiment: collection done: %u episodes, %llu steps", info.response.episodes_done,
                static_cast<unsigned long long>(info.response.total_steps));
+      collected_steps_ = info.response.total_steps;
       return true;
     }
     if ((ros::WallTime::now() - last_log).toSec() > 10) {
@@ -98,7 +188,22 @@ void ExperimentNode::run() {
   };
   summary.open(fs::path(run_dir_) / "summary.yaml");
   if (!wait_collection()) return finish();
-  ros::WallDuration(1.0).sleep();  // the last transitions reach the pretraining buffer
+  ros::WallDuration(1.0).sleep();  // the last transitions reach the pretraining buffer and bag
+  summary << "collect:\n  steps: " << collected_steps_ << "\n";
+  if (stop_recorders_) {
+    const std::string bag = stop_recorder(collect_ns_ + "/record", run_dir_, "experience");
+    if (bag.empty()) return finish();
+    summary << "  bag: " << bag << "\n";
+  }
+  summary << std::flush;
+
+  std::string critic_init;
+  try {
+    critic_init = write_initial_critic();
+  } catch (const std::exception& e) {
+    ROS_ERROR("experiment: cannot write the initial critic: %s", e.what());
+    return finish();
+  }
 
   ntk_sac::PretrainCritic pretrain;
   auto& r = pretrain.request;
@@ -110,11 +215,10 @@ void ExperimentNode::run() {
   r.epochs = static_cast<std::uint32_t>(param(pnh_, "epochs", 0));
   r.batch = static_cast<std::uint32_t>(param(pnh_, "batch", 0));
   r.num_u = static_cast<std::uint32_t>(param(pnh_, "num_u", 0));
-  for (int h : int_list_param(pnh_, "hidden", {}))
-    r.hidden.push_back(static_cast<std::uint32_t>(h));
-  r.activation = param(pnh_, "activation", std::string());
+  r.init_checkpoint = critic_init;  // its architecture is the critic's
   r.seed = static_cast<std::uint64_t>(param(pnh_, "seed", 0));
   r.output = (fs::path(run_dir_) / "pretrained_critic.safetensors").string();
+  r.heatmap = (fs::path(run_dir_) / "ntk_before_after.png").string();
   const std::string service = nh_.resolveName(pretrain_service_);
   if (!ros::service::waitForService(service, ros::Duration(60)) ||
       !ros::service::call(service, pretrain)) {
@@ -123,8 +227,8 @@ void ExperimentNode::run() {
   }
   const auto& p = pretrain.response;
   summary << "pretrain:\n  success: " << (p.success ? "true" : "false") << "\n  message: \""
-          << p.message << "\"\n  checkpoint: " << p.checkpoint << "\n  wall_time: " << p.wall_time
-          << "\n";
+          << p.message << "\"\n  init: " << critic_init << "\n  checkpoint: " << p.checkpoint
+          << "\n  heatmap: " << p.heatmap << "\n  wall_time: " << p.wall_time << "\n";
   write_metrics(summary, "ntk_before", p.before);
   write_metrics(summary, "ntk_after", p.after);
   summary << std::flush;
@@ -132,34 +236,40 @@ void ExperimentNode::run() {
     ROS_ERROR("experiment: pretraining failed: %s", p.message.c_str());
     return finish();
   }
-  ROS_INFO("experiment: pretrained critic %s (NTK diagonal/off-diagonal ratio %.3g -> %.3g)",
-           p.checkpoint.c_str(), p.before.ratio, p.after.ratio);
+  ROS_INFO(
+      "experiment: pretrained critic %s (NTK diagonal/off-diagonal ratio %.3g -> %.3g), "
+      "heatmaps %s",
+      p.checkpoint.c_str(), p.before.ratio, p.after.ratio, p.heatmap.c_str());
 
-  const std::string load = nh_.resolveName(pretrained_ns_ + "/agent/load_critic");
-  const std::string start = nh_.resolveName(random_ns_ + "/agent/start");
-  ntk_sac::LoadCritic load_srv;
-  load_srv.request.path = p.checkpoint;
-  std_srvs::Trigger start_srv;
-  if (!ros::service::waitForService(load, ros::Duration(60)) ||
-      !ros::service::call(load, load_srv) || !load_srv.response.success) {
-    ROS_ERROR("experiment: %s failed: %s", load.c_str(), load_srv.response.message.c_str());
-    return finish();
+  // The two runs: the pretrained critic, and the same critic before pretraining.
+  const std::string load_pre = nh_.resolveName(pretrained_ns_ + "/agent/load_critic");
+  const std::string load_rnd = nh_.resolveName(random_ns_ + "/agent/load_critic");
+  for (const auto& [srv, path] :
+       {std::make_pair(load_pre, p.checkpoint), std::make_pair(load_rnd, critic_init)}) {
+    ntk_sac::LoadCritic load;
+    load.request.path = path;
+    if (!ros::service::waitForService(srv, ros::Duration(60)) || !ros::service::call(srv, load) ||
+        !load.response.success) {
+      ROS_ERROR("experiment: %s failed: %s", srv.c_str(), load.response.message.c_str());
+      return finish();
+    }
   }
-  if (!ros::service::waitForService(start, ros::Duration(60)) ||
-      !ros::service::call(start, start_srv)) {
-    ROS_ERROR("experiment: %s failed", start.c_str());
-    return finish();
-  }
-  ROS_INFO("experiment: training from the pretrained and from a random critic");
+  ROS_INFO("experiment: training from the pretrained critic and from its initialisation");
   const ros::WallTime t0 = ros::WallTime::now();
-  if (!wait_gone({load, start})) return finish();
+  if (!wait_gone({load_pre, load_rnd})) return finish();
   const double wall = (ros::WallTime::now() - t0).toSec();
   const std::string pre_dir = param(pnh_, "pretrained_dir", run_dir_ + "/sac_pretrained");
   const std::string rnd_dir = param(pnh_, "random_dir", run_dir_ + "/sac_random");
-  summary << "train:\n  wall_time: " << wall << "\n  pretrained_last_eval: \""
+  summary << "train:\n  wall_time: " << wall << "\n  pretrained_critic_init: " << p.checkpoint
+          << "\n  random_critic_init: " << critic_init << "\n  pretrained_last_eval: \""
           << last_line(pre_dir + "/eval.csv") << "\"\n  random_last_eval: \""
-          << last_line(rnd_dir + "/eval.csv") << "\"\n"
-          << std::flush;
+          << last_line(rnd_dir + "/eval.csv") << "\"\n";
+  if (stop_recorders_) {
+    const std::string pre_bag = stop_recorder(pretrained_ns_ + "/record", pre_dir, "stats");
+    const std::string rnd_bag = stop_recorder(random_ns_ + "/record", rnd_dir, "stats");
+    summary << "  pretrained_bag: " << pre_bag << "\n  random_bag: " << rnd_bag << "\n";
+  }
+  summary << "done: true\n" << std::flush;
   ok = true;
   finish();
 }

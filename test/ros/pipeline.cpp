@@ -1,19 +1,32 @@
-// rostest: experiment.launch end to end (collect -> pretrain service -> two trainings).
+// rostest: experiment.launch end to end (collect -> pretrain service -> two trainings): the files
+// of the run directory, the shared initialisation of the two runs, the heatmaps, and `rosbag info`
+// and `rosbag play` on every bag the launch wrote.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include "graph_helpers.h"
 #include "ntk_sac/EpisodeStats.h"
+#include "ntk_sac/TrainStats.h"
 #include "ntk_sac/Transition.h"
+#include "ntk_sac/nn/safetensors.h"
+#include "ntk_sac/tasks/image.h"
 
 namespace fs = std::filesystem;
+using ntk_sac::test::Collector;
 
 namespace {
 
@@ -32,39 +45,155 @@ std::size_t count_lines(const fs::path& p) {
   return n;
 }
 
+/// Runs a shell command; returns its exit status and puts its output (stdout + stderr) in `out`.
+int run(const std::string& command, std::string& out) {
+  out.clear();
+  std::FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return -1;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// The same parameters (names, shapes, bytes) in two checkpoints; metadata may differ.
+void expect_same_parameters(const fs::path& a, const fs::path& b) {
+  SCOPED_TRACE(a.string() + " vs " + b.string());
+  const auto x = ntk_sac::nn::load_safetensors(a.string());
+  const auto y = ntk_sac::nn::load_safetensors(b.string());
+  ASSERT_EQ(x.tensors().size(), y.tensors().size());
+  ASSERT_FALSE(x.tensors().empty());
+  for (const auto& [name, t] : x.tensors()) {
+    ASSERT_TRUE(y.contains(name)) << name;
+    const auto& u = y.tensors().at(name);
+    EXPECT_EQ(t.shape, u.shape) << name;
+    EXPECT_TRUE(t.bytes == u.bytes) << name << " differs";
+  }
+}
+
+/// Messages per topic of a bag, through rosbag's C++ API.
+std::map<std::string, std::size_t> bag_counts(const std::string& path) {
+  rosbag::Bag bag(path, rosbag::bagmode::Read);
+  rosbag::View view(bag);
+  std::map<std::string, std::size_t> counts;
+  for (const rosbag::MessageInstance& m : view) ++counts[m.getTopic()];
+  return counts;
+}
+
+/// `rosbag info` and `rosbag play` (every topic remapped under /replay) work on the bag: every
+/// message recorded is played back.
+void expect_info_and_play(ros::NodeHandle& nh, const std::string& path) {
+  SCOPED_TRACE(path);
+  ASSERT_TRUE(fs::is_regular_file(path));
+  std::string out;
+  ASSERT_EQ(run("rosbag info " + path, out), 0) << out;
+  EXPECT_NE(out.find("messages:"), std::string::npos) << out;
+  EXPECT_EQ(out.find("unindexed"), std::string::npos) << out;
+
+  const auto counts = bag_counts(path);
+  ASSERT_FALSE(counts.empty());
+  rosbag::Bag bag(path, rosbag::bagmode::Read);
+  rosbag::View view(bag);
+  std::map<std::string, std::string> types;
+  for (const auto* c : view.getConnections()) types[c->topic] = c->datatype;
+  std::vector<std::unique_ptr<Collector<ntk_sac::Transition>>> transitions;
+  std::vector<std::unique_ptr<Collector<ntk_sac::EpisodeStats>>> episodes;
+  std::vector<std::unique_ptr<Collector<ntk_sac::TrainStats>>> train;
+  std::string remaps;
+  for (const auto& [topic, type] : types) {
+    const std::string to = "/replay" + topic;
+    remaps += " " + topic + ":=" + to;
+    if (type == "ntk_sac/Transition")
+      transitions.push_back(std::make_unique<Collector<ntk_sac::Transition>>(nh, to, 1000000));
+    else if (type == "ntk_sac/EpisodeStats")
+      episodes.push_back(std::make_unique<Collector<ntk_sac::EpisodeStats>>(nh, to, 1000000));
+    else if (type == "ntk_sac/TrainStats")
+      train.push_back(std::make_unique<Collector<ntk_sac::TrainStats>>(nh, to, 1000000));
+    else
+      ADD_FAILURE() << "unexpected type " << type << " on " << topic;
+  }
+  ASSERT_EQ(
+      run("rosbag play -q --immediate --queue=1000000 --wait-for-subscribers " + path + remaps,
+          out),
+      0)
+      << out;
+  std::size_t want = 0, got = 0;
+  for (const auto& [topic, n] : counts) want += n;
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(30);
+  do {
+    got = 0;
+    for (auto& c : transitions) got += c->size();
+    for (auto& c : episodes) got += c->size();
+    for (auto& c : train) got += c->size();
+    if (got >= want) break;
+    ros::WallDuration(0.1).sleep();
+  } while (ros::WallTime::now() < end);
+  EXPECT_EQ(got, want) << "messages played back vs recorded";
+}
+
 TEST(Pipeline, RunsEndToEnd) {
+  ros::NodeHandle nh;
   ros::NodeHandle pnh("~");
   std::string run_dir;
   ASSERT_TRUE(pnh.getParam("run_dir", run_dir));
-  const fs::path summary = fs::path(run_dir) / "summary.yaml";
+  const fs::path dir(run_dir);
+  const fs::path summary = dir / "summary.yaml";
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(280);
   // A summary left by an earlier run does not count: it must be written after this test started.
   const auto started = fs::file_time_type::clock::now() - std::chrono::seconds(2);
   const auto fresh = [&] {
     std::error_code ec;
     const auto t = fs::last_write_time(summary, ec);
-    return !ec && t >= started && read(summary).find("\ntrain:") != std::string::npos;
+    return !ec && t >= started && read(summary).find("\ndone: true") != std::string::npos;
   };
   while (ros::WallTime::now() < end && !fresh()) {
     ros::WallDuration(0.5).sleep();
   }
   const std::string text = read(summary);
-  ASSERT_TRUE(fresh()) << "no new summary.yaml with a train section:\n" << text;
-  EXPECT_NE(text.find("success: true"), std::string::npos) << text;
-  EXPECT_TRUE(fs::is_regular_file(fs::path(run_dir) / "pretrained_critic.safetensors"));
+  ASSERT_TRUE(fresh()) << "no new complete summary.yaml:\n" << text;
+  const YAML::Node s = YAML::LoadFile(summary.string());
+  EXPECT_TRUE(s["pretrain"]["success"].as<bool>()) << text;
+  const fs::path init = dir / "critic_init.safetensors";
+  const fs::path pretrained = dir / "pretrained_critic.safetensors";
+  ASSERT_TRUE(fs::is_regular_file(init));
+  ASSERT_TRUE(fs::is_regular_file(pretrained));
   for (const char* sub : {"sac_pretrained", "sac_random"}) {
-    const fs::path dir = fs::path(run_dir) / sub;
-    EXPECT_TRUE(fs::is_regular_file(dir / "checkpoint.safetensors")) << dir;
-    EXPECT_TRUE(fs::is_regular_file(dir / "critic.safetensors")) << dir;
-    EXPECT_EQ(count_lines(dir / "eval.csv"), 3u) << dir;  // header, step 1000, final 1200
+    const fs::path d = dir / sub;
+    EXPECT_TRUE(fs::is_regular_file(d / "checkpoint.safetensors")) << d;
+    EXPECT_TRUE(fs::is_regular_file(d / "critic.safetensors")) << d;
+    EXPECT_EQ(count_lines(d / "eval.csv"), 3u) << d;  // header, step 1000, final 1200
   }
-  // The experience bag (rosbag record closes it when the launch ends, after this test).
-  bool found = false;
-  for (const auto& e : fs::directory_iterator(run_dir)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("experience", 0) == 0) found = true;
+
+  // The comparison: both runs start from the same initialisation, one of them pretrained first.
+  EXPECT_EQ(s["pretrain"]["init"].as<std::string>(), init.string());
+  EXPECT_EQ(s["train"]["random_critic_init"].as<std::string>(), init.string());
+  EXPECT_EQ(ntk_sac::nn::load_safetensors(pretrained.string()).meta("pretrain.init"),
+            init.string());
+  // What the agents really started from (agent_node writes it before its first action).
+  expect_same_parameters(init, dir / "sac_random" / "critic_init.safetensors");
+  expect_same_parameters(pretrained, dir / "sac_pretrained" / "critic_init.safetensors");
+
+  // The NTK heatmaps before | after: two square panels side by side and a colour bar.
+  const fs::path png = dir / "ntk_before_after.png";
+  EXPECT_EQ(s["pretrain"]["heatmap"].as<std::string>(), png.string());
+  ASSERT_TRUE(fs::is_regular_file(png));
+  const ntk_sac::tasks::Image image = ntk_sac::tasks::read_png(png.string());
+  EXPECT_GT(image.width, 2 * image.height - image.height / 2) << "two panels side by side";
+
+  // Every bag is closed (experiment_node stopped the recorders) and readable by rosbag.
+  const std::string experience = s["collect"]["bag"].as<std::string>();
+  EXPECT_EQ(fs::path(experience).parent_path(), dir);
+  const auto counts = bag_counts(experience);
+  ASSERT_EQ(counts.size(), 1u);  // rosbag record keeps the name as given: "transition"
+  EXPECT_EQ(counts.begin()->second, s["collect"]["steps"].as<std::size_t>())
+      << "rosbag record lost transitions";
+  for (const std::string& bag : {experience, s["train"]["pretrained_bag"].as<std::string>(),
+                                 s["train"]["random_bag"].as<std::string>()}) {
+    expect_info_and_play(nh, bag);
   }
-  EXPECT_TRUE(found) << "no experience bag in " << run_dir;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    EXPECT_NE(e.path().extension(), ".active") << e.path() << " was never closed";
+  }
 }
 
 }  // namespace
@@ -72,7 +201,7 @@ TEST(Pipeline, RunsEndToEnd) {
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   ros::init(argc, argv, "pipeline_test");
-  ros::AsyncSpinner spinner(1);
+  ros::AsyncSpinner spinner(2);
   spinner.start();
   const int result = RUN_ALL_TESTS();
   ros::shutdown();

@@ -8,7 +8,11 @@
 // while the agent learns. Evaluation: after the training episode in which the step count reaches a
 // multiple of eval_every (and at the end), eval_episodes deterministic episodes (tanh(mu)), neither
 // stored nor counted. Topics: episode_stats, train_stats; services: ~load_critic, ~save_checkpoint,
-// ~start. SIGINT (and the end of training) saves a checkpoint. Parameters: config/agent.yaml.
+// ~start. SIGINT (and the end of training) saves a checkpoint. The critic the run starts from
+// (its own random one, critic_init or the one ~load_critic loaded) is written to
+// <out_dir>/critic_init.safetensors when the first observation is answered, so runs compared
+// "with vs without pretraining" can be checked to share one initialisation. Parameters:
+// config/agent.yaml.
 #pragma once
 
 #include <ros/ros.h>
@@ -78,7 +82,8 @@ class AgentNode {
   bool started_ = false;
   bool done_ = false;
   bool saved_ = false;
-  std::int64_t step_ = 0;  ///< training environment steps
+  bool init_saved_ = false;  ///< critic_init.safetensors written
+  std::int64_t step_ = 0;    ///< training environment steps
   std::int64_t updates_ = 0;
   std::int64_t next_eval_ = 0;
   int eval_left_ = 0;          ///< evaluation episodes still to run (the current one included)
