@@ -7,7 +7,18 @@ ws=${NTK_SAC_WS:-$repo/build/ws}
 # Debian's catkin needs Debian's python3 first on PATH (see docs/ros_on_debian.md).
 export PATH=/usr/bin:$PATH
 mkdir -p "$ws/src"
-[ -e "$ws/src/ntk_sac" ] || ln -s "$repo" "$ws/src/ntk_sac"
+# The package in the workspace is a directory of links to the repository's entries, all but build/
+# and runs/. A link to the repository itself would contain the workspace again (build/ws/src/
+# ntk_sac/build/ws/...), and `roslaunch ntk_sac x.launch`, whose search walks the package
+# following links, would stop with "multiple files named [x.launch]".
+pkg=$ws/src/ntk_sac
+if [ -L "$pkg" ]; then rm "$pkg"; fi  # a workspace made by an earlier version of this script
+mkdir -p "$pkg"
+for entry in "$repo"/* "$repo"/.clang-format; do
+  case "$(basename "$entry")" in build | runs) continue ;; esac
+  ln -sfn "$entry" "$pkg/$(basename "$entry")"
+done
+find "$pkg" -maxdepth 1 -xtype l -delete  # entries the repository no longer has
 [ -e "$ws/src/CMakeLists.txt" ] || ln -s /usr/share/catkin/cmake/toplevel.cmake "$ws/src/CMakeLists.txt"
 cd "$ws"
 jobs=${NTK_SAC_JOBS:-$(nproc)}

@@ -17,7 +17,7 @@ echo "== build"
 "$repo/scripts/build.sh" all tests
 
 echo "== catkin_lint"
-catkin_lint --strict -W1 "$ws/src/ntk_sac"  # the workspace link carries the package's name
+catkin_lint --strict -W1 "$ws/src/ntk_sac"  # the workspace copy (links) carries the package's name
 
 echo "== tests"
 cd "$ws/build"
