@@ -118,8 +118,8 @@ void add_pretrain(CLI::App& app) {
   struct Args {
     pretrain::PretrainConfig c;
     std::vector<std::string> bags;
-    std::string topic = "/transition", hidden = "1024,1024", activation = "relu",
-                objective = "surrogate", precision = "auto";
+    std::string topic, hidden = "1024,1024", activation = "relu", objective = "surrogate",
+                       precision = "auto";
     std::int64_t cap = 0;
     int threads = 0;
     bool json = false, no_preset = false;
@@ -128,7 +128,9 @@ void add_pretrain(CLI::App& app) {
   auto* sub = app.add_subcommand(
       "pretrain", "Unsupervised critic pretraining (Algorithm 1) of both heads of a double critic");
   sub->add_option("--bag", a->bags, "Experience bag(s) of ntk_sac/Transition")->required();
-  sub->add_option("--topic", a->topic, "Topic in the bags")->capture_default_str();
+  sub->add_option("--topic", a->topic,
+                  "Topic in the bags (default: every ntk_sac/Transition topic, e.g. the "
+                  "`transition` of rosbag record)");
   sub->add_option("--max-transitions", a->cap, "Read at most this many transitions (0: all)");
   sub->add_option("--out", a->c.out_path, "Critic file (safetensors), saved after every epoch")
       ->required();
@@ -240,7 +242,7 @@ void add_pretrain(CLI::App& app) {
 void add_ntk(CLI::App& app) {
   struct Args {
     std::vector<std::string> critics, bags;
-    std::string topic = "/transition", csv, png;
+    std::string topic, csv, png;
     int n = 64, head = 1, cell = 0;
     std::int64_t shuffle = -1;
     double gamma = 0.99, delta = 0.01;
@@ -255,7 +257,9 @@ void add_ntk(CLI::App& app) {
                   "Critic file(s); several give side-by-side heatmap panels on the same pairs")
       ->required();
   sub->add_option("--bag", a->bags, "Experience bag(s)")->required();
-  sub->add_option("--topic", a->topic, "Topic in the bags")->capture_default_str();
+  sub->add_option("--topic", a->topic,
+                  "Topic in the bags (default: every ntk_sac/Transition topic, e.g. the "
+                  "`transition` of rosbag record)");
   sub->add_option("--n", a->n, "Number of state-action pairs")->capture_default_str();
   sub->add_option("--head", a->head, "Q head: 1 or 2")->capture_default_str();
   sub->add_option("--shuffle", a->shuffle,
