@@ -9,7 +9,7 @@ autostart: true            # false: wait for ~start or ~load_critic before actin
 checkpoint_every: 0        # steps between checkpoints; 0: at the end and on shutdown (SIGINT) only
 checkpoint_replay: true    # include the replay buffer in checkpoint.safetensors
 stats_every: 1000          # steps between train_stats messages; 0: none
-threads: 0                 # compute threads; 0: 2 for widths >= 512, else 1
+threads: 0                 # compute threads; 0: 2 for widths >= 256 (and 2+ cores), else 1
 shutdown_when_done: true   # shut down when `steps` are done and evaluated
 # SAC (pytorch_sac's config/agent/sac.yaml)
 hidden: [1024, 1024]       # actor and critic hidden widths
@@ -26,4 +26,4 @@ actor_update_frequency: 1
 critic_target_update_frequency: 2
 replay_capacity: 1000000   # transitions
 num_seed_steps: 5000       # uniform random actions and no updates before this step
-parallel_critics: false    # run the two critics on one thread each (small networks)
+parallel_critics: true     # with threads >= 2: the two critics on one thread each (faster at every width)

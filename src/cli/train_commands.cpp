@@ -74,7 +74,7 @@ void add_options(CLI::App* cmd, TrainOptions& o) {
       [&](C& c) { c.eval_every = o.eval_every; });
   add(cmd->add_option("--eval-episodes", o.eval_episodes, "episodes per evaluation (10)"),
       [&](C& c) { c.eval_episodes = o.eval_episodes; });
-  add(cmd->add_option("--threads", o.threads, "GEMM threads; 0: 2 for widths >= 512, else 1 (0)"),
+  add(cmd->add_option("--threads", o.threads, "GEMM threads; 0: 2 for widths >= 256, else 1 (0)"),
       [&](C& c) { c.threads = o.threads; });
   add(cmd->add_option("--action-repeat", o.action_repeat, "control steps per action (1)"),
       [&](C& c) { c.action_repeat = o.action_repeat; });
@@ -113,9 +113,9 @@ void add_options(CLI::App* cmd, TrainOptions& o) {
   add(cmd->add_option("--capacity", o.capacity, "replay capacity in transitions (1000000)"),
       [&](C& c) { c.sac.replay_capacity = o.capacity; });
   add(cmd->add_flag("--parallel-critics", o.parallel_critics,
-                    "run Q1 and Q2 on one core each (pays for small networks)"),
+                    "with 2+ threads, run Q1 and Q2 on one thread each (default)"),
       [&](C& c) { c.sac.parallel_critics = true; });
-  add(cmd->add_flag("--serial-critics", o.serial_critics, "run Q1 then Q2 (default)"),
+  add(cmd->add_flag("--serial-critics", o.serial_critics, "run Q1 then Q2, each on all threads"),
       [&](C& c) { c.sac.parallel_critics = false; });
   add(cmd->add_option("--checkpoint-every", o.checkpoint_every,
                       "steps between checkpoints (10000)"),

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 
 #include "ntk_sac/nn/blas.h"
@@ -11,16 +12,11 @@ namespace {
 // does not become the serial part of a two-threaded step; small batches stay on one thread.
 template <typename F>
 void for_row_blocks(Eigen::Index rows, Eigen::Index cols, F&& fn) {
-  const int threads = num_threads();
-  if (threads < 2 || rows * cols < (Eigen::Index(1) << 17)) {
-    fn(Eigen::Index(0), rows);
-    return;
-  }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int t = 0; t < threads; ++t) {
-    const Eigen::Index begin = rows * t / threads, end = rows * (t + 1) / threads;
-    fn(begin, end - begin);
-  }
+  parallel_blocks(
+      rows, std::max<Eigen::Index>(2, (Eigen::Index(1) << 17) / std::max<Eigen::Index>(cols, 1)),
+      [&](std::int64_t begin, std::int64_t count) {
+        fn(Eigen::Index(begin), Eigen::Index(count));
+      });
 }
 
 }  // namespace

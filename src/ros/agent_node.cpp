@@ -76,13 +76,7 @@ AgentNode::AgentNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!params_.critic_init.empty() && !fs::is_regular_file(params_.critic_init)) {
     throw std::invalid_argument("critic_init " + params_.critic_init + " is not a file");
   }
-  int threads = params_.threads;
-  if (threads == 0) {
-    int widest = 0;
-    for (int h : params_.sac.hidden) widest = std::max(widest, h);
-    threads = widest >= 512 ? 2 : 1;
-  }
-  nn::set_num_threads(threads);
+  nn::set_num_threads(params_.threads > 0 ? params_.threads : sac::default_threads(params_.sac));
   next_eval_ = params_.eval_every;
   started_ = params_.autostart;
   action_pub_ = nh_.advertise<ntk_sac::Action>("action", 10);

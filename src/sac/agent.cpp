@@ -26,11 +26,11 @@ CriticSpec make_critic_spec(int obs_dim, int action_dim, const SacConfig& c) {
   return s;
 }
 
-// The two critics are independent: run them on one core each when asked (OpenBLAS's OpenMP
-// build runs single-threaded inside a parallel region).
+// The two critics are independent: run them on one core each when asked and there are threads
+// for it (OpenBLAS's OpenMP build runs single-threaded inside a parallel region).
 template <typename F1, typename F2>
 void run_pair(bool parallel, F1&& f1, F2&& f2) {
-  if (!parallel) {
+  if (!parallel || nn::num_threads() < 2) {
     f1();
     f2();
     return;

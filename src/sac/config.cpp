@@ -49,13 +49,14 @@ void TrainConfig::validate() const {
   sac.validate();
 }
 
-int TrainConfig::resolved_threads() const {
-  if (threads > 0) return threads;
+int default_threads(const SacConfig& sac) {
   int widest = 0;
   for (int w : sac.hidden) widest = std::max(widest, w);
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
-  return widest >= 512 ? std::min(2, cores) : 1;
+  return widest >= 256 ? std::min(2, cores) : 1;
 }
+
+int TrainConfig::resolved_threads() const { return threads > 0 ? threads : default_threads(sac); }
 
 std::string to_yaml(const TrainConfig& c) {
   YAML::Emitter e;

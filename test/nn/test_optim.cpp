@@ -2,7 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/nn/network.h"
 #include "ntk_sac/nn/optim.h"
 
 namespace ntk_sac::nn {
@@ -62,6 +65,37 @@ TEST(SoftUpdate, Polyak) {
   VectorF target = VectorF::Constant(3, 1.f), source = VectorF::Constant(3, 3.f);
   soft_update(VectorMap<float>(target.data(), 3), ConstVectorMap<float>(source.data(), 3), 0.005);
   EXPECT_FLOAT_EQ(target[0], 0.005f * 3 + 0.995f * 1);
+}
+
+// Parameter-sized vectors are updated in blocks on the gemm threads: element for element the same
+// arithmetic, so two threads give bit-identical results to one, block edges included.
+TEST(ParallelUpdates, TwoThreadsMatchOneBitForBit) {
+  const Eigen::Index n = 300007;  // above the parallel threshold, odd
+  std::mt19937_64 rng(3);
+  std::normal_distribution<float> normal;
+  VectorF p0(n), g(n), target0(n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    p0[i] = normal(rng), g[i] = normal(rng), target0[i] = normal(rng);
+  auto run = [&](int threads, VectorF& p, VectorF& target, VectorF& zeroed) {
+    set_num_threads(threads);
+    p = p0;
+    target = target0;
+    Adam<float> adam(n, 1e-3);
+    for (int step = 0; step < 3; ++step)
+      adam.step(VectorMap<float>(p.data(), n), ConstVectorMap<float>(g.data(), n));
+    soft_update(VectorMap<float>(target.data(), n), ConstVectorMap<float>(p.data(), n), 0.005);
+    zeroed = g;
+    set_zero(VectorMap<float>(zeroed.data(), n));
+    set_num_threads(1);
+  };
+  VectorF p1, t1, z1, p2, t2, z2;
+  run(1, p1, t1, z1);
+  run(2, p2, t2, z2);
+  EXPECT_TRUE(p1 == p2);
+  EXPECT_TRUE(t1 == t2);
+  EXPECT_TRUE(z2.isZero(0));
+  EXPECT_FALSE(p1 == p0);  // the steps did move every parameter
+  EXPECT_FLOAT_EQ(t1[n - 1], 0.005f * p1[n - 1] + 0.995f * target0[n - 1]);
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 // otherwise to Eigen. Everything else in the core is Eigen.
 #pragma once
 
+#include <omp.h>
+
+#include <cstdint>
 #include <string>
 
 namespace ntk_sac::nn {
@@ -18,6 +21,23 @@ void gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, 
 /// parallel region products stay on the calling thread.
 void set_num_threads(int threads);
 int num_threads();
+
+/// Runs fn(begin, count) over [0, n) in one contiguous block per gemm thread when n >= min_parallel
+/// (elementwise work over parameter-sized vectors or large batches, which would otherwise be the
+/// serial part of a multi-threaded step), else once on the calling thread; never nested.
+template <typename F>
+void parallel_blocks(std::int64_t n, std::int64_t min_parallel, F&& fn) {
+  const int threads = num_threads();
+  if (threads < 2 || n < min_parallel || omp_in_parallel()) {
+    fn(std::int64_t(0), n);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int t = 0; t < threads; ++t) {
+    const std::int64_t begin = n * t / threads, end = n * (t + 1) / threads;
+    fn(begin, end - begin);
+  }
+}
 
 /// Which backend serves gemm, e.g. "openblas 0.3.21 (SkylakeX)" or "eigen".
 std::string blas_backend();

@@ -9,9 +9,18 @@
 #include <string>
 #include <vector>
 
+#include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/layer.h"
 
 namespace ntk_sac::nn {
+
+/// v = 0, on the gemm threads for parameter-sized vectors.
+template <typename T>
+void set_zero(VectorMap<T> v) {
+  parallel_blocks(v.size(), 1 << 16, [&](std::int64_t begin, std::int64_t count) {
+    v.segment(begin, count).setZero();
+  });
+}
 
 /// A parameter tensor of a network with its PyTorch-style name and its place in the buffer.
 struct NamedParameter {
@@ -52,7 +61,7 @@ class Network {
   void bind(T* params, T* grads);
 
   void initialize(Init scheme, std::mt19937_64& rng);
-  void zero_grad() { gradients().setZero(); }
+  void zero_grad() { set_zero(gradients()); }
 
   /// Forward pass of a batch (B x in_features); returns the B x out_features output. Keeps every
   /// layer's input for backward(). Buffers are reused: no allocation while B stays the same.
@@ -102,7 +111,7 @@ class ParameterGroup {
   VectorMap<T> parameters() { return VectorMap<T>(params_.data(), params_.size()); }
   ConstVectorMap<T> parameters() const { return ConstVectorMap<T>(params_.data(), params_.size()); }
   VectorMap<T> gradients() { return VectorMap<T>(grads_.data(), grads_.size()); }
-  void zero_grad() { grads_.setZero(); }
+  void zero_grad() { set_zero(gradients()); }
   std::size_t size() const { return params_.size(); }
 
  private:

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 
+#include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/tensor.h"
 
 namespace ntk_sac::nn {
@@ -54,7 +55,10 @@ class Adam {
 /// target = tau * source + (1 - tau) * target (pytorch_sac's soft_update_params).
 template <typename T>
 void soft_update(VectorMap<T> target, ConstVectorMap<T> source, double tau) {
-  target = T(tau) * source + T(1 - tau) * target;
+  parallel_blocks(target.size(), 1 << 16, [&](std::int64_t begin, std::int64_t count) {
+    auto t = target.segment(begin, count);
+    t = T(tau) * source.segment(begin, count) + T(1 - tau) * t;
+  });
 }
 
 }  // namespace ntk_sac::nn

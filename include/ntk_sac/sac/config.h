@@ -38,9 +38,10 @@ struct SacConfig {
   std::int64_t replay_capacity = 1000000;  ///< transitions
   std::int64_t num_seed_steps = 5000;      ///< uniform random actions, no updates
 
-  /// Runs the two critics' forward/backward concurrently, one thread each (for small networks,
-  /// where one-thread GEMMs on two cores beat two-thread GEMMs; see docs/sac.md).
-  bool parallel_critics = false;
+  /// With two or more GEMM threads, runs the two critics' passes concurrently, one thread each
+  /// (one-thread GEMMs on two cores beat two-thread GEMMs at every width measured; docs/sac.md).
+  /// No effect with one thread.
+  bool parallel_critics = true;
 
   /// Throws std::invalid_argument naming the first bad setting.
   void validate() const;
@@ -64,6 +65,10 @@ struct TrainConfig {
   void validate() const;
   int resolved_threads() const;
 };
+
+/// GEMM threads when none are asked for: 2 (with the critics on one each) for widths >= 256 on a
+/// machine with two cores or more, else 1 (smaller products do not pay for the threads).
+int default_threads(const SacConfig& sac);
 
 /// YAML of every setting (config.yaml of a run) and back; unknown keys are an error.
 std::string to_yaml(const TrainConfig& config);
