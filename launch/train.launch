@@ -10,6 +10,7 @@
   <arg name="eval_every" default="10000"/>
   <arg name="eval_episodes" default="10"/>
   <arg name="num_seed_steps" default="5000"/>
+  <arg name="threads" default="0"/>  <!-- GEMM threads; 0: config/agent.yaml's rule -->
   <arg name="critic_init" default=""/>
   <arg name="autostart" default="true"/>
   <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/train"/>
@@ -34,6 +35,7 @@
       <param name="eval_every" value="$(arg eval_every)"/>
       <param name="eval_episodes" value="$(arg eval_episodes)"/>
       <param name="num_seed_steps" value="$(arg num_seed_steps)"/>
+      <param name="threads" value="$(arg threads)"/>
       <param name="critic_init" value="$(arg critic_init)"/>
       <param name="autostart" value="$(arg autostart)"/>
       <param name="out_dir" value="$(arg run_dir)"/>
