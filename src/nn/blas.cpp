@@ -80,7 +80,9 @@ OpenBlas load_openblas() {
     blas = OpenBlas{};
     return blas;
   }
-  blas.set_threads(g_threads);
+  // All threading is ours (split_gemm): OpenBLAS's own threaded path allocates a buffer per call
+  // and synchronises inside panels; ours splits C once and calls single-threaded kernels.
+  blas.set_threads(1);
   if (!verify(blas)) {
     std::fprintf(stderr, "ntk_sac: OpenBLAS (%s) computed a wrong product; using Eigen\n",
                  blas.corename ? blas.corename() : "?");
@@ -186,7 +188,7 @@ void gemm<double>(bool trans_a, bool trans_b, int m, int n, int k, double alpha,
 void set_num_threads(int threads) {
   g_threads = threads < 1 ? 1 : threads;
   Eigen::setNbThreads(g_threads);
-  if (const auto& blas = openblas(); blas.set_threads) blas.set_threads(g_threads);
+  openblas();  // loaded (single-threaded) before the first product
 }
 
 int num_threads() { return g_threads; }
