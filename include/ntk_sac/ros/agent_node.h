@@ -45,7 +45,7 @@ struct AgentParams {
   std::int64_t checkpoint_every = 0;  ///< 0: only at the end and on SIGINT
   bool checkpoint_replay = true;      ///< include the replay buffer in checkpoint.safetensors
   std::int64_t stats_every = 1000;
-  int threads = 0;  ///< 0: automatic (2 for widths >= 512)
+  int threads = 0;  ///< 0: sac::default_threads (2 for widths >= 256)
   bool shutdown_when_done = true;
   sac::SacConfig sac;
 

@@ -59,7 +59,7 @@ struct TrainConfig {
   std::int64_t checkpoint_every = 10000;
   std::int64_t log_every = 1000;
   double progress_seconds = 10;
-  int threads = 0;  ///< 0: automatic (2 for networks of width >= 512, else 1)
+  int threads = 0;  ///< 0: default_threads(sac)
   SacConfig sac;
 
   void validate() const;
