@@ -15,6 +15,8 @@
        4. experiment_node stops the statistics recorders (their bags close), writes summary.yaml
           (NTK metrics before/after, final evaluations, the bags) and ends the launch.
          roslaunch ntk_sac experiment.launch run_dir:=/tmp/ntk_run steps:=20000 -->
+  <!-- GEMM threads per agent: the agents train side by side, one core each -->
+  <arg name="threads" default="1"/>
   <arg name="task" default="cartpole_swingup"/>
   <arg name="seed" default="1"/>
   <arg name="max_rate" default="1000"/>  <!-- collection steps/s cap, see config/sim.yaml -->
@@ -62,6 +64,7 @@
   </node>
 
   <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="threads" value="$(arg threads)"/>
     <arg name="ns" value="pretrained"/>
     <arg name="task" value="$(arg task)"/>
     <arg name="seed" value="$(arg seed)"/>
@@ -77,6 +80,7 @@
     <arg name="publish_clock" value="false"/>
   </include>
   <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="threads" value="$(arg threads)"/>
     <arg name="ns" value="random"/>
     <arg name="task" value="$(arg task)"/>
     <arg name="seed" value="$(arg seed)"/>

@@ -12,6 +12,8 @@
          <include file="$(find ntk_sac)/launch/train.launch"> ... </include>  with machine tags on
        its nodes, or a <group> whose nodes set machine="worker1". With machine:=local (the
        default) everything runs here. -->
+  <!-- GEMM threads per agent: the agents train side by side, one core each -->
+  <arg name="threads" default="1"/>
   <arg name="task" default="cartpole_swingup"/>
   <arg name="steps" default="20000"/>
   <arg name="hidden" default="[256, 256]"/>
@@ -21,6 +23,7 @@
   <machine name="local" address="localhost" default="true"/>
 
   <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="threads" value="$(arg threads)"/>
     <arg name="ns" value="seed1"/>
     <arg name="seed" value="1"/>
     <arg name="task" value="$(arg task)"/>
@@ -32,6 +35,7 @@
     <arg name="publish_clock" value="false"/>
   </include>
   <include file="$(find ntk_sac)/launch/train.launch">
+    <arg name="threads" value="$(arg threads)"/>
     <arg name="ns" value="seed2"/>
     <arg name="seed" value="2"/>
     <arg name="task" value="$(arg task)"/>
