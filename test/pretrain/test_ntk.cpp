@@ -114,14 +114,20 @@ TEST(NtkMetrics, Condition7RowByRowAndNegativeEntries) {
 }
 
 TEST(NtkMetrics, EffectiveRankOfKnownSpectrum) {
-  // Eigenvalues 90, 9, 0.9, 0.1 (sum 100): 99% is reached at k = 2 with delta 0.01 (99 / 100),
-  // at k = 3 with delta 0.001.
-  nn::MatrixD q = nn::MatrixD::Random(4, 4).householderQr().householderQ();
+  // Eigenvalues 90, 9.5, 0.45, 0.05 (sum 100), none on a threshold: 99% is reached at k = 2
+  // (99.5%), 99.9% at k = 3 (99.95%), 80% at k = 1, in a seeded random basis.
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  nn::MatrixD a(4, 4);
+  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(rng);
+  const nn::MatrixD q = a.householderQr().householderQ();
   nn::VectorD ev(4);
-  ev << 90, 9, 0.9, 0.1;
+  ev << 90, 9.5, 0.45, 0.05;
   const nn::MatrixD k = q * ev.asDiagonal() * q.transpose();
+  EXPECT_EQ(ntk_metrics(k, 0.99, 0.2).effective_rank, 1);
   EXPECT_EQ(ntk_metrics(k, 0.99, 0.01).effective_rank, 2);
   EXPECT_EQ(ntk_metrics(k, 0.99, 0.001).effective_rank, 3);
+  EXPECT_EQ(ntk_metrics(k, 0.99, 0.0001).effective_rank, 4);
 }
 
 TEST(Heatmap, ViridisEndpointsAndPanelLayout) {
