@@ -54,13 +54,16 @@ void Linear<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 
 template <typename T>
 void Linear<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
-                         Matrix<T>* grad_in, bool param_grads) {
+                         Matrix<T>* grad_in, bool param_grads, bool accumulate) {
   const int batch = int(in.rows());
   if (param_grads) {
-    // dW += dY^T X, db += column sums of dY.
-    gemm<T>(true, false, out_, in_, batch, T(1), grad_out.data(), out_, in.data(), in_, T(1), dw_,
-            in_);
-    VectorMap<T>(db_, out_) += grad_out.colwise().sum().transpose();
+    // dW (+)= dY^T X, db (+)= column sums of dY.
+    gemm<T>(true, false, out_, in_, batch, T(1), grad_out.data(), out_, in.data(), in_,
+            T(accumulate ? 1 : 0), dw_, in_);
+    if (accumulate)
+      VectorMap<T>(db_, out_) += grad_out.colwise().sum().transpose();
+    else
+      VectorMap<T>(db_, out_) = grad_out.colwise().sum().transpose();
   }
   if (grad_in)
     gemm<T>(false, false, batch, in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0),
@@ -78,7 +81,7 @@ void ReLU<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 
 template <typename T>
 void ReLU<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
-                       Matrix<T>* grad_in, bool /*param_grads*/) {
+                       Matrix<T>* grad_in, bool /*param_grads*/, bool /*accumulate*/) {
   if (!grad_in) return;
   for_row_blocks(out.rows(), out.cols(), [&](Eigen::Index r, Eigen::Index n) {
     grad_in->middleRows(r, n) =
@@ -95,7 +98,7 @@ void Tanh<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 
 template <typename T>
 void Tanh<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matrix<T>& grad_out,
-                       Matrix<T>* grad_in, bool /*param_grads*/) {
+                       Matrix<T>* grad_in, bool /*param_grads*/, bool /*accumulate*/) {
   if (!grad_in) return;
   for_row_blocks(out.rows(), out.cols(), [&](Eigen::Index r, Eigen::Index n) {
     grad_in->middleRows(r, n) =
@@ -137,11 +140,16 @@ void LayerNorm<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 
 template <typename T>
 void LayerNorm<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& /*out*/,
-                            const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads) {
+                            const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
+                            bool accumulate) {
   if (param_grads) {
-    VectorMap<T>(dgamma_, features_) +=
-        (grad_out.array() * xhat_.array()).colwise().sum().transpose().matrix();
-    VectorMap<T>(dbeta_, features_) += grad_out.colwise().sum().transpose();
+    VectorMap<T> dgamma(dgamma_, features_), dbeta(dbeta_, features_);
+    if (!accumulate) {
+      dgamma.setZero();
+      dbeta.setZero();
+    }
+    dgamma += (grad_out.array() * xhat_.array()).colwise().sum().transpose().matrix();
+    dbeta += grad_out.colwise().sum().transpose();
   }
   if (!grad_in) return;
   // dx = rstd * (g - mean(g) - xhat * mean(g * xhat)), g = dy * gamma.

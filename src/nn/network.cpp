@@ -84,7 +84,8 @@ const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
 }
 
 template <typename T>
-void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool input_grad) {
+void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool input_grad,
+                          bool accumulate) {
   if (grad_output.rows() != acts_.back().rows() || grad_output.cols() != out_features())
     throw std::invalid_argument(
         "Network::backward: gradient is " + std::to_string(grad_output.rows()) + "x" +
@@ -97,7 +98,8 @@ void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool i
       grads_acts_[i].resize(acts_[i].rows(), acts_[i].cols());
       grad_in = &grads_acts_[i];
     }
-    layers_[i]->backward(acts_[i], acts_[i + 1], grads_acts_[i + 1], grad_in, param_grads);
+    layers_[i]->backward(acts_[i], acts_[i + 1], grads_acts_[i + 1], grad_in, param_grads,
+                         accumulate);
   }
 }
 

@@ -47,10 +47,8 @@ double SurrogateObjective<T>::evaluate(nn::Network<T>& net, const nn::Matrix<T>&
     weights_(i, 0) = T(scale * (2 * c.a * di - c.b * sg * dn));
     weights_(b + i, 0) = T(scale * (-c.b * sg * di));
   }
-  net.zero_grad();
-  twin_.zero_grad();
-  net.backward(weights_, true, false);
-  twin_.backward(weights_, true, false);
+  net.backward(weights_, true, false, /*accumulate=*/false);
+  twin_.backward(weights_, true, false, /*accumulate=*/false);
   grad = twin_.gradients() - net.gradients();
   return j / double(b);
 }

@@ -172,7 +172,6 @@ void SacAgent::compute_critic_gradients(const Batch& batch, const nn::MatrixF& n
 
   sa_.leftCols(o) = batch.obs;
   sa_.rightCols(a) = batch.action;
-  critic_.zero_grad();
   double loss1 = 0, loss2 = 0, mean1 = 0, mean2 = 0;
   // d/dQ of mean((Q - y)^2) = 2 (Q - y) / B.
   auto head = [&](nn::Network<float>& q, nn::MatrixF& dq, double& loss, double& mean) {
@@ -181,7 +180,7 @@ void SacAgent::compute_critic_gradients(const Batch& batch, const nn::MatrixF& n
     loss = double(dq.squaredNorm()) / b;
     mean = double(out.sum()) / b;
     dq *= 2.f / b;
-    q.backward(dq, true, false);
+    q.backward(dq, true, false, /*accumulate=*/false);  // each head writes its own gradients
   };
   run_pair(
       parallel_critics_, [&] { head(critic_.q1(), dq1_, loss1, mean1); },
@@ -218,8 +217,7 @@ void SacAgent::compute_actor_gradients(const Batch& batch, const nn::MatrixF& ep
       critic_.q1().input_gradient().rightCols(a) + critic_.q2().input_gradient().rightCols(a);
   grad_log_prob_.setConstant(alpha / b);
   dist_.backward(grad_action_, grad_log_prob_, grad_actor_out_);
-  actor_.trunk().zero_grad();
-  actor_.trunk().backward(grad_actor_out_, true, false);
+  actor_.trunk().backward(grad_actor_out_, true, false, /*accumulate=*/false);
 
   // Alpha loss mean(alpha (-logpi - H)) with alpha = exp(log_alpha), logpi detached.
   const double mean_neg_logp = -double(dist_.log_prob.sum()) / double(b);

@@ -88,6 +88,29 @@ TEST(Gradients, BackwardAccumulatesUntilZeroed) {
   EXPECT_EQ(net.gradients().squaredNorm(), 0.0);
 }
 
+// accumulate = false writes the gradients over whatever the buffer held (Linear and LayerNorm
+// parameters alike): the same values as zero_grad() then an accumulating backward.
+TEST(Gradients, BackwardWithoutAccumulateOverwrites) {
+  MlpSpec spec{3, {5, 4}, 1, ActivationKind::kTanh};
+  spec.layer_norm = true;
+  auto net = make_mlp<double>(spec);
+  std::mt19937_64 rng(2);
+  net.initialize(Init::kOrthogonal, rng);
+  MatrixD x(4, 3);
+  std::normal_distribution<double> normal;
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = normal(rng);
+  const MatrixD g = MatrixD::Constant(4, 1, 0.7);
+  net.zero_grad();
+  net.forward(x);
+  net.backward(g);
+  const VectorD reference = net.gradients();
+  net.gradients().setConstant(123.0);  // stale values a forgotten zero_grad() would keep
+  net.forward(x);
+  net.backward(g, true, false, /*accumulate=*/false);
+  EXPECT_TRUE(net.gradients().isApprox(reference, 1e-14));
+  EXPECT_GT(reference.cwiseAbs().minCoeff(), 0.0);  // every parameter got a gradient
+}
+
 TEST(Gradients, PerSampleWeightsAreRowsOfTheOutputGradient) {
   // backward with weights w equals the sum over samples of w_i * grad Q(x_i).
   auto net = make_mlp<double>({3, {5, 4}, 1, ActivationKind::kTanh});

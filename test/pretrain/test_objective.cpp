@@ -306,8 +306,8 @@ class Scale : public nn::Layer<double> {
   }
   void forward(const nn::MatrixD& in, nn::MatrixD& out) override { out = *s_ * in; }
   void backward(const nn::MatrixD& in, const nn::MatrixD&, const nn::MatrixD& grad_out,
-                nn::MatrixD* grad_in, bool param_grads) override {
-    if (param_grads) *ds_ += in.cwiseProduct(grad_out).sum();
+                nn::MatrixD* grad_in, bool param_grads, bool accumulate) override {
+    if (param_grads) *ds_ = (accumulate ? *ds_ : 0.0) + in.cwiseProduct(grad_out).sum();
     if (grad_in) *grad_in = *s_ * grad_out;
   }
   std::unique_ptr<nn::Layer<double>> clone() const override { return std::make_unique<Scale>(n_); }

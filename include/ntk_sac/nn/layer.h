@@ -51,9 +51,10 @@ class Layer {
   /// out = f(in); `out` is already sized B x out_features. May cache what backward needs.
   virtual void forward(const Matrix<T>& in, Matrix<T>& out) = 0;
   /// Given the forward's in/out and dL/d(out): adds dL/d(params) to the gradient buffer when
-  /// `param_grads`, and writes dL/d(in) into `grad_in` when it is not null (sized B x in).
+  /// `param_grads` (overwrites it instead when not `accumulate`), and writes dL/d(in) into
+  /// `grad_in` when it is not null (sized B x in).
   virtual void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
-                        Matrix<T>* grad_in, bool param_grads) = 0;
+                        Matrix<T>* grad_in, bool param_grads, bool accumulate) = 0;
 
   virtual std::unique_ptr<Layer<T>> clone() const = 0;
 };
@@ -73,7 +74,7 @@ class Linear : public Layer<T> {
   void initialize(Init scheme, std::mt19937_64& rng) override;
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
-                Matrix<T>* grad_in, bool param_grads) override;
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
   std::unique_ptr<Layer<T>> clone() const override { return std::make_unique<Linear>(in_, out_); }
 
   const T* weight() const { return w_; }
@@ -103,7 +104,7 @@ class ReLU : public Activation<T> {
   std::string type() const override { return "relu"; }
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
-                Matrix<T>* grad_in, bool param_grads) override;
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<ReLU>(this->features_);
   }
@@ -116,7 +117,7 @@ class Tanh : public Activation<T> {
   std::string type() const override { return "tanh"; }
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
-                Matrix<T>* grad_in, bool param_grads) override;
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<Tanh>(this->features_);
   }
@@ -137,7 +138,7 @@ class LayerNorm : public Layer<T> {
   void initialize(Init scheme, std::mt19937_64& rng) override;
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
-                Matrix<T>* grad_in, bool param_grads) override;
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<LayerNorm>(features_, eps_);
   }

@@ -67,9 +67,11 @@ class Network {
   /// layer's input for backward(). Buffers are reused: no allocation while B stays the same.
   const Matrix<T>& forward(const Matrix<T>& x);
   /// Backward pass from dL/d(output) (B x out_features, one row per sample: per-sample weights
-  /// are just its rows). Adds dL/d(theta) to gradients() when `param_grads`; computes
+  /// are just its rows). Adds dL/d(theta) to gradients() when `param_grads` (writes it over them
+  /// when not `accumulate`: no zero_grad() needed, one pass over the buffer less); computes
   /// dL/d(input) (input_gradient()) when `input_grad`.
-  void backward(const Matrix<T>& grad_output, bool param_grads = true, bool input_grad = false);
+  void backward(const Matrix<T>& grad_output, bool param_grads = true, bool input_grad = false,
+                bool accumulate = true);
 
   const Matrix<T>& output() const { return acts_.back(); }
   const Matrix<T>& input_gradient() const { return grads_acts_.front(); }
