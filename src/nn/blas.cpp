@@ -1,7 +1,6 @@
 #include "ntk_sac/nn/blas.h"
 
 #include <dlfcn.h>
-#include <omp.h>
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -135,40 +134,34 @@ void serial_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const
   eigen_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
 }
 
-// With several threads a large product is split into one block of C per thread, each computed
-// by a single-threaded BLAS call: measured ~10-15% faster than OpenBLAS's own threading on the
+// With several threads a large product is split into one block of C per thread (parallel_blocks
+// over panels of 16 rows or columns, so every block is whole SIMD panels), each computed by a
+// single-threaded BLAS call: measured ~10-15% faster than OpenBLAS's own threading on the
 // network's square shapes, which synchronises its threads inside each panel. Inside a parallel
 // region (e.g. the two critics on one core each) products stay on the calling thread.
 template <typename T>
-void split_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
-                const T* b, int ldb, T beta, T* c, int ldc) {
-  const int threads = g_threads;
-  const bool by_rows = m >= n;
-  const int extent = by_rows ? m : n;
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int t = 0; t < threads; ++t) {
-    // Blocks start on multiples of 16 rows/columns: whole SIMD panels for every thread.
-    const int begin = (extent * t / threads) & ~15,
-              end = t + 1 == threads ? extent : (extent * (t + 1) / threads) & ~15;
-    if (end <= begin) continue;
-    if (by_rows)
-      serial_gemm(trans_a, trans_b, end - begin, n, k, alpha,
-                  trans_a ? a + begin : a + std::size_t(begin) * lda, lda, b, ldb, beta,
-                  c + std::size_t(begin) * ldc, ldc);
-    else
-      serial_gemm(trans_a, trans_b, m, end - begin, k, alpha, a, lda,
-                  trans_b ? b + std::size_t(begin) * ldb : b + begin, ldb, beta, c + begin, ldc);
-  }
-}
-
-template <typename T>
 void dispatch_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
                    const T* b, int ldb, T beta, T* c, int ldc) {
-  const double work = double(m) * n * k;
-  if (g_threads > 1 && !omp_in_parallel() && work >= (1 << 24) && std::max(m, n) >= 32 * g_threads)
-    split_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
-  else
+  if (double(m) * n * k < (1 << 24)) {
     serial_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+    return;
+  }
+  constexpr int kPanel = 16;
+  const bool by_rows = m >= n;
+  const int extent = by_rows ? m : n;
+  parallel_blocks((extent + kPanel - 1) / kPanel, 2 * g_threads,
+                  [&](std::int64_t first, std::int64_t panels) {
+                    const int begin = int(first) * kPanel;
+                    const int count = std::min(extent, int(first + panels) * kPanel) - begin;
+                    if (by_rows)
+                      serial_gemm(trans_a, trans_b, count, n, k, alpha,
+                                  trans_a ? a + begin : a + std::size_t(begin) * lda, lda, b, ldb,
+                                  beta, c + std::size_t(begin) * ldc, ldc);
+                    else
+                      serial_gemm(trans_a, trans_b, m, count, k, alpha, a, lda,
+                                  trans_b ? b + std::size_t(begin) * ldb : b + begin, ldb, beta,
+                                  c + begin, ldc);
+                  });
 }
 
 }  // namespace
