@@ -21,22 +21,6 @@ namespace {
 namespace fs = std::filesystem;
 using Msg = ntk_sac::Transition;
 
-Msg to_message(const pretrain::Transition& t, const ros::Time& stamp, std::uint32_t seq) {
-  Msg m;
-  m.header.seq = seq;
-  m.header.stamp = stamp;
-  m.task = t.task;
-  m.episode = t.episode;
-  m.step = t.step;
-  m.observation = t.observation;
-  m.action = t.action;
-  m.reward = t.reward;
-  m.next_observation = t.next_observation;
-  m.terminal = t.terminal;
-  m.truncated = t.truncated;
-  return m;
-}
-
 const std::string& msg_type() {
   static const std::string t = ros::message_traits::DataType<Msg>::value();
   return t;
@@ -245,6 +229,22 @@ Recovered scan(const std::string& path, const std::string& topic, std::int64_t c
 }
 
 }  // namespace
+
+Msg to_message(const pretrain::Transition& t, const ros::Time& stamp, std::uint32_t seq) {
+  Msg m;
+  m.header.seq = seq;
+  m.header.stamp = stamp;
+  m.task = t.task;
+  m.episode = t.episode;
+  m.step = t.step;
+  m.observation = t.observation;
+  m.action = t.action;
+  m.reward = t.reward;
+  m.next_observation = t.next_observation;
+  m.terminal = t.terminal;
+  m.truncated = t.truncated;
+  return m;
+}
 
 pretrain::Transition from_message(const Msg& m, std::uint32_t source) {
   pretrain::Transition t;

@@ -33,6 +33,20 @@ double surrogate_value(const nn::Network<double>& net, const nn::MatrixD& x2, co
   return obj.evaluate(copy, x2, u, c, g);
 }
 
+// max_i |(f(theta + h e_i) - f(theta - h e_i)) / 2h - grad_i| for an objective f of the net.
+template <typename F>
+double max_central_difference_error(const nn::Network<double>& net, const nn::VectorD& grad, F&& f,
+                                    double h = 1e-6) {
+  double worst = 0;
+  for (Eigen::Index i = 0; i < grad.size(); ++i) {
+    nn::Network<double> p(net), m(net);
+    p.parameters()[i] += h;
+    m.parameters()[i] -= h;
+    worst = std::max(worst, std::abs((f(p) - f(m)) / (2 * h) - grad[i]));
+  }
+  return worst;
+}
+
 class SurrogateGradient : public ::testing::TestWithParam<nn::ActivationKind> {};
 
 TEST_P(SurrogateGradient, MatchesFiniteDifferencesOfJSurWithFixedU) {
@@ -46,15 +60,9 @@ TEST_P(SurrogateGradient, MatchesFiniteDifferencesOfJSurWithFixedU) {
   SurrogateObjective<double> obj(net);
   nn::VectorD grad;
   obj.evaluate(net, x2, u, c, grad);
-  const double h = 1e-6;
-  double worst = 0, scale = grad.cwiseAbs().maxCoeff();
-  for (Eigen::Index i = 0; i < grad.size(); ++i) {
-    nn::Network<double> p(net), m(net);
-    p.parameters()[i] += h;
-    m.parameters()[i] -= h;
-    const double fd = (surrogate_value(p, x2, u, c) - surrogate_value(m, x2, u, c)) / (2 * h);
-    worst = std::max(worst, std::abs(fd - grad[i]));
-  }
+  const double scale = grad.cwiseAbs().maxCoeff();
+  const double worst = max_central_difference_error(
+      net, grad, [&](const nn::Network<double>& n) { return surrogate_value(n, x2, u, c); });
   EXPECT_LT(worst, 1e-5 * scale) << "max |grad| " << scale;
 }
 
@@ -239,15 +247,9 @@ TEST_P(ExactGradient, BatchedMatchesFiniteDifferencesOfEq9) {
   for (int i = 0; i < b; ++i) ref += c.a * k(i, i) - c.b * std::abs(k(i, b + i));
   EXPECT_NEAR(j, ref / b, 1e-12 * std::abs(ref));
   // Central differences of the value, step 1e-6: truncation ~1e-12, rounding ~1e-10 relative.
-  const double h = 1e-6;
-  double worst = 0, scale = grad.cwiseAbs().maxCoeff();
-  for (Eigen::Index i = 0; i < grad.size(); ++i) {
-    nn::Network<double> p(net), m(net);
-    p.parameters()[i] += h;
-    m.parameters()[i] -= h;
-    const double fd = (ExactObjective::value(p, x2, c) - ExactObjective::value(m, x2, c)) / (2 * h);
-    worst = std::max(worst, std::abs(fd - grad[i]));
-  }
+  const double scale = grad.cwiseAbs().maxCoeff();
+  const double worst = max_central_difference_error(
+      net, grad, [&](nn::Network<double>& n) { return ExactObjective::value(n, x2, c); });
   std::printf("[ measure  ] batched vs finite differences: max error / max |grad| %.1e\n",
               worst / scale);
   EXPECT_LT(worst, 1e-6 * scale) << "max |grad| " << scale;
@@ -333,15 +335,9 @@ TEST(ExactGradientFallback, UnknownLayerUsesPerPairPath) {
   ExactObjective obj(with_scale);
   nn::VectorD grad;
   obj.evaluate(with_scale, x2, c, grad);
-  const double h = 1e-6;
-  double worst = 0, scale = grad.cwiseAbs().maxCoeff();
-  for (Eigen::Index i = 0; i < grad.size(); ++i) {
-    nn::Network<double> p(with_scale), m(with_scale);
-    p.parameters()[i] += h;
-    m.parameters()[i] -= h;
-    const double fd = (ExactObjective::value(p, x2, c) - ExactObjective::value(m, x2, c)) / (2 * h);
-    worst = std::max(worst, std::abs(fd - grad[i]));
-  }
+  const double scale = grad.cwiseAbs().maxCoeff();
+  const double worst = max_central_difference_error(
+      with_scale, grad, [&](nn::Network<double>& n) { return ExactObjective::value(n, x2, c); });
   EXPECT_LT(worst, 1e-5 * scale) << "max |grad| " << scale;
 }
 

@@ -200,13 +200,5 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "agent_node_test");
-  ros::NodeHandle nh;
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  spinner.stop();
-  ros::shutdown();
-  return result;
+  return ntk_sac::test::run_graph_tests(argc, argv, "agent_node_test", 2);
 }

@@ -1,6 +1,8 @@
-// Helpers for the rostests: collect messages of a topic from an AsyncSpinner and wait for them.
+// Helpers for the rostests: collect messages of a topic from an AsyncSpinner and wait for them,
+// and the tests' common main.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <ros/ros.h>
 
 #include <chrono>
@@ -78,6 +80,20 @@ inline bool wait_subscribers(const ros::Publisher& pub, std::size_t n = 1, doubl
     ros::WallDuration(0.01).sleep();
   }
   return true;
+}
+
+/// The body of every rostest's main: gtest and the node `name`, callbacks on an AsyncSpinner of
+/// `spinner_threads` while the tests run.
+inline int run_graph_tests(int argc, char** argv, const char* name, int spinner_threads) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, name);
+  ros::NodeHandle nh;
+  ros::AsyncSpinner spinner(spinner_threads);
+  spinner.start();
+  const int result = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return result;
 }
 
 }  // namespace ntk_sac::test

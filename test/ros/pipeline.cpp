@@ -199,11 +199,5 @@ TEST(Pipeline, RunsEndToEnd) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "pipeline_test");
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  ros::shutdown();
-  return result;
+  return ntk_sac::test::run_graph_tests(argc, argv, "pipeline_test", 2);
 }

@@ -366,17 +366,7 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
   ASSERT_TRUE(ntk_sac::test::wait_subscribers(pub, 1, 10.0));
   const auto ts = collect("cartpole_swingup", 1, 300, 5);
   for (const auto& t : ts) {
-    ntk_sac::Transition m;
-    m.task = t.task;
-    m.episode = t.episode;
-    m.step = t.step;
-    m.observation = t.observation;
-    m.action = t.action;
-    m.reward = t.reward;
-    m.next_observation = t.next_observation;
-    m.terminal = t.terminal;
-    m.truncated = t.truncated;
-    pub.publish(m);
+    pub.publish(ntk_sac::bag::to_message(t, ros::Time(0), 0));
     ros::WallDuration(0.0005).sleep();
   }
   ros::WallDuration(1.0).sleep();
@@ -407,13 +397,5 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "pretrain_node_test");
-  ros::NodeHandle nh;
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  spinner.stop();
-  ros::shutdown();
-  return result;
+  return ntk_sac::test::run_graph_tests(argc, argv, "pretrain_node_test", 2);
 }

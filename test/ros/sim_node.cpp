@@ -246,12 +246,5 @@ TEST_F(SimNodeTest, ImageOnlyWhenSubscribed) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "sim_node_test");
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
-  const int result = RUN_ALL_TESTS();
-  spinner.stop();
-  ros::shutdown();
-  return result;
+  return ntk_sac::test::run_graph_tests(argc, argv, "sim_node_test", 1);
 }

@@ -28,6 +28,9 @@ inline const char* const kDefaultTopic = "/transition";
 
 /// The core's transition from a message; `source` tells which bag or stream it came from.
 pretrain::Transition from_message(const ntk_sac::Transition& m, std::uint32_t source);
+/// The message of a transition, with its header's stamp and sequence number.
+ntk_sac::Transition to_message(const pretrain::Transition& t, const ros::Time& stamp,
+                               std::uint32_t seq);
 
 /// Writes transitions to `path` on `topic`, through `path`.active renamed on close() (as `rosbag
 /// record` does), so an interrupted run never leaves a half-written bag under the final name.
