@@ -3,6 +3,7 @@
 //   bench_sac --benchmark_filter=Update; pytorch_anchor.sh 1024 1024 2; pytorch_anchor.sh 256 256 1
 // Shapes are walker's (obs 24, action 6). Counters: heap allocations per iteration (must be 0).
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <cstdlib>
 #include <random>
@@ -55,9 +56,23 @@ struct Fixture {
   UpdateStats stats;
 };
 
-void report_allocations(benchmark::State& state, std::uint64_t before) {
+long minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+struct HotLoopCounts {
+  std::uint64_t allocations = support::allocation_count();
+  long faults = minor_faults();
+};
+
+// Heap allocations and page faults (first touches of memory) per iteration after warm-up.
+void report_allocations(benchmark::State& state, const HotLoopCounts& before) {
   state.counters["allocs_per_iter"] = benchmark::Counter(
-      double(support::allocation_count() - before), benchmark::Counter::kAvgIterations);
+      double(support::allocation_count() - before.allocations), benchmark::Counter::kAvgIterations);
+  state.counters["faults_per_iter"] = benchmark::Counter(double(minor_faults() - before.faults),
+                                                         benchmark::Counter::kAvgIterations);
 }
 
 // Args: hidden, batch, threads, parallel critics (0/1).
@@ -66,7 +81,7 @@ void BM_Update(benchmark::State& state) {
   Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
   std::int64_t t = 0;
   for (int i = 0; i < 3; ++i) f.step(t++);  // warm-up: buffers sized
-  const auto before = support::allocation_count();
+  const HotLoopCounts before;
   for (auto _ : state) f.step(t++);
   report_allocations(state, before);
 }
@@ -77,7 +92,7 @@ void BM_UpdateSampled(benchmark::State& state) {
   Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
   std::int64_t t = 0;
   for (int i = 0; i < 3; ++i) f.agent->update(t++);
-  const auto before = support::allocation_count();
+  const HotLoopCounts before;
   for (auto _ : state) f.agent->update(t++);
   report_allocations(state, before);
 }

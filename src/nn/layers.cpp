@@ -70,6 +70,13 @@ void Linear<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
             grad_in->data(), in_);
 }
 
+template <typename T>
+void Linear<T>::backward_rows(const Matrix<T>& /*out*/, const RowIndices& rows,
+                              const Matrix<T>& grad_out, Matrix<T>& grad_in) {
+  gemm<T>(false, false, int(rows.size()), in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0),
+          grad_in.data(), in_);
+}
+
 // ---- Activations ----------------------------------------------------------------------------
 
 template <typename T>
@@ -90,6 +97,14 @@ void ReLU<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matr
 }
 
 template <typename T>
+void ReLU<T>::backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                            Matrix<T>& grad_in) {
+  const auto n = Eigen::Index(rows.size());
+  grad_in.topRows(n) =
+      (out(rows_of(rows), Eigen::all).array() > T(0)).select(grad_out.topRows(n), T(0));
+}
+
+template <typename T>
 void Tanh<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
   for_row_blocks(in.rows(), in.cols(), [&](Eigen::Index r, Eigen::Index n) {
     out.middleRows(r, n) = in.middleRows(r, n).array().tanh();
@@ -104,6 +119,14 @@ void Tanh<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& out, const Matr
     grad_in->middleRows(r, n) =
         grad_out.middleRows(r, n).array() * (T(1) - out.middleRows(r, n).array().square());
   });
+}
+
+template <typename T>
+void Tanh<T>::backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                            Matrix<T>& grad_in) {
+  const auto n = Eigen::Index(rows.size());
+  grad_in.topRows(n) =
+      grad_out.topRows(n).array() * (T(1) - out(rows_of(rows), Eigen::all).array().square());
 }
 
 // ---- LayerNorm ------------------------------------------------------------------------------
@@ -151,15 +174,34 @@ void LayerNorm<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& /*out*/,
     dgamma += (grad_out.array() * xhat_.array()).colwise().sum().transpose().matrix();
     dbeta += grad_out.colwise().sum().transpose();
   }
-  if (!grad_in) return;
-  // dx = rstd * (g - mean(g) - xhat * mean(g * xhat)), g = dy * gamma.
-  scratch_ = grad_out.array().rowwise() * ConstVectorMap<T>(gamma_, features_).transpose().array();
-  const auto n = T(features_);
-  for (Eigen::Index i = 0; i < grad_out.rows(); ++i) {
-    const T mean_g = scratch_.row(i).sum() / n;
-    const T mean_gx = scratch_.row(i).dot(xhat_.row(i)) / n;
-    grad_in->row(i) =
-        rstd_[i] * (scratch_.row(i).array() - mean_g - xhat_.row(i).array() * mean_gx);
+  if (grad_in)
+    input_gradient(
+        grad_out, grad_out.rows(), [](Eigen::Index i) { return i; }, *grad_in);
+}
+
+template <typename T>
+void LayerNorm<T>::backward_rows(const Matrix<T>& /*out*/, const RowIndices& rows,
+                                 const Matrix<T>& grad_out, Matrix<T>& grad_in) {
+  input_gradient(
+      grad_out, Eigen::Index(rows.size()), [&](Eigen::Index k) { return rows[k]; }, grad_in);
+}
+
+// dx = rstd * (g - mean(g) - xhat * mean(g * xhat)), g = dy * gamma, for the first n rows of
+// grad_out, row k belonging to forward row row_of(k).
+template <typename T>
+template <typename RowOf>
+void LayerNorm<T>::input_gradient(const Matrix<T>& grad_out, Eigen::Index n, RowOf row_of,
+                                  Matrix<T>& grad_in) {
+  if (scratch_.rows() < n || scratch_.cols() != features_)  // sized once for the whole batch
+    scratch_.resize(std::max(n, xhat_.rows()), features_);
+  scratch_.topRows(n) = grad_out.topRows(n).array().rowwise() *
+                        ConstVectorMap<T>(gamma_, features_).transpose().array();
+  const auto f = T(features_);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index i = row_of(k);
+    const T mean_g = scratch_.row(k).sum() / f;
+    const T mean_gx = scratch_.row(k).dot(xhat_.row(i)) / f;
+    grad_in.row(k) = rstd_[i] * (scratch_.row(k).array() - mean_g - xhat_.row(i).array() * mean_gx);
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "ntk_sac/nn/mlp.h"
 
@@ -42,6 +43,7 @@ void Network<T>::add(std::unique_ptr<Layer<T>> layer, std::string name) {
   rebind_layers();
   acts_.resize(layers_.size() + 1);
   grads_acts_.resize(layers_.size() + 1);
+  row_grads_.resize(layers_.size() + 1);
 }
 
 template <typename T>
@@ -101,6 +103,46 @@ void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool i
     layers_[i]->backward(acts_[i], acts_[i + 1], grads_acts_[i + 1], grad_in, param_grads,
                          accumulate);
   }
+}
+
+template <typename T>
+ConstRows<T> Network<T>::input_gradient_of_rows(const RowIndices& rows,
+                                                const Matrix<T>& grad_output) {
+  const auto n = Eigen::Index(rows.size()), batch = acts_.back().rows();
+  if (grad_output.rows() < n || grad_output.cols() != out_features())
+    throw std::invalid_argument("Network::input_gradient_of_rows: gradient is " +
+                                std::to_string(grad_output.rows()) + "x" +
+                                std::to_string(grad_output.cols()) + " for " + std::to_string(n) +
+                                " rows of " + std::to_string(out_features()) + " outputs");
+  row_seen_.assign(std::size_t(batch), false);
+  for (auto r : rows) {
+    if (r < 0 || r >= batch)
+      throw std::out_of_range("Network::input_gradient_of_rows: row " + std::to_string(r) +
+                              " of a batch of " + std::to_string(batch));
+    if (row_seen_[std::size_t(r)])
+      throw std::invalid_argument("Network::input_gradient_of_rows: row " + std::to_string(r) +
+                                  " asked for twice");
+    row_seen_[std::size_t(r)] = true;
+  }
+  for (int i = 0; i <= num_layers(); ++i)
+    if (row_grads_[i].rows() < batch || row_grads_[i].cols() != acts_[i].cols())
+      row_grads_[i].setZero(batch, acts_[i].cols());  // touched once: no page faults later
+  if (n == 0) return std::as_const(row_grads_.front()).topRows(0);
+  bool by_rows = true;
+  for (const auto& layer : layers_) by_rows = by_rows && layer->has_backward_rows();
+  if (by_rows) {
+    const Matrix<T>* grad = &grad_output;
+    for (int i = num_layers() - 1; i >= 0; --i) {
+      layers_[i]->backward_rows(acts_[i + 1], rows, *grad, row_grads_[i]);
+      grad = &row_grads_[i];
+    }
+  } else {  // some layer needs the whole batch: backpropagate it with zeros elsewhere
+    row_grads_.back().setZero();
+    row_grads_.back()(rows_of(rows), Eigen::all) = grad_output.topRows(n);
+    backward(row_grads_.back(), false, true);
+    row_grads_.front().topRows(n) = input_gradient()(rows_of(rows), Eigen::all);
+  }
+  return std::as_const(row_grads_.front()).topRows(n);
 }
 
 template <typename T>

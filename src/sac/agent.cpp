@@ -98,6 +98,9 @@ SacAgent::SacAgent(int obs_dim, int action_dim, const SacConfig& config, std::ui
   dq1_.resize(b, 1);
   dq2_.resize(b, 1);
   grad_action_.resize(b, a);
+  grad_action2_.resize(b, a);
+  rows1_.reserve(std::size_t(b));
+  rows2_.reserve(std::size_t(b));
   grad_log_prob_.resize(b);
 }
 
@@ -204,17 +207,27 @@ void SacAgent::compute_actor_gradients(const Batch& batch, const nn::MatrixF& ep
       parallel_critics_, [&] { q1 = &critic_.q1().forward(actor_sa_); },
       [&] { q2 = &critic_.q2().forward(actor_sa_); });
   // Loss mean(alpha logpi - min(Q1, Q2)); torch.min's gradient goes to the smaller head, split
-  // in half on ties.
+  // in half on ties. So each sample is backpropagated through one head only (both on a tie),
+  // and only for dQ/da: no weight gradients of the critic here.
   const auto q1a = q1->array(), q2a = q2->array();
   stats.actor_loss = double((alpha * dist_.log_prob.array() - q1a.min(q2a)).sum()) / double(b);
-  dq1_ = ((q1a < q2a).cast<float>() + 0.5f * (q1a == q2a).cast<float>()) * (-1.f / b);
-  dq2_ = ((q2a < q1a).cast<float>() + 0.5f * (q1a == q2a).cast<float>()) * (-1.f / b);
-  // Only dQ/da is needed: no weight gradients of the critic here.
+  rows1_.clear();
+  rows2_.clear();
+  for (Eigen::Index i = 0; i < q1a.rows(); ++i) {
+    const float weight = q1a(i) == q2a(i) ? -0.5f / b : -1.f / b;
+    if (q1a(i) <= q2a(i)) dq1_(Eigen::Index(rows1_.size()), 0) = weight, rows1_.push_back(i);
+    if (q2a(i) <= q1a(i)) dq2_(Eigen::Index(rows2_.size()), 0) = weight, rows2_.push_back(i);
+  }
+  // One matrix per head: a tied sample gets a share from each, possibly at the same time.
+  auto head = [&](nn::Network<float>& q, const nn::RowIndices& rows, const nn::MatrixF& dq,
+                  nn::MatrixF& grad_action) {
+    grad_action.setZero();
+    grad_action(nn::rows_of(rows), Eigen::all) = q.input_gradient_of_rows(rows, dq).rightCols(a);
+  };
   run_pair(
-      parallel_critics_, [&] { critic_.q1().backward(dq1_, false, true); },
-      [&] { critic_.q2().backward(dq2_, false, true); });
-  grad_action_ =
-      critic_.q1().input_gradient().rightCols(a) + critic_.q2().input_gradient().rightCols(a);
+      parallel_critics_, [&] { head(critic_.q1(), rows1_, dq1_, grad_action_); },
+      [&] { head(critic_.q2(), rows2_, dq2_, grad_action2_); });
+  grad_action_ += grad_action2_;
   grad_log_prob_.setConstant(alpha / b);
   dist_.backward(grad_action_, grad_log_prob_, grad_actor_out_);
   actor_.trunk().backward(grad_actor_out_, true, false, /*accumulate=*/false);

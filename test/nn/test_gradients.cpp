@@ -133,6 +133,60 @@ TEST(Gradients, PerSampleWeightsAreRowsOfTheOutputGradient) {
   EXPECT_TRUE(batched.isApprox(summed, 1e-12));
 }
 
+// y = 2 x, a layer without backward_rows: input_gradient_of_rows must fall back to the batch.
+class Twice : public Layer<double> {
+ public:
+  explicit Twice(int n) : n_(n) {}
+  std::string type() const override { return "test_twice"; }
+  int in_features() const override { return n_; }
+  int out_features() const override { return n_; }
+  void forward(const MatrixD& in, MatrixD& out) override { out = 2 * in; }
+  void backward(const MatrixD&, const MatrixD&, const MatrixD& grad_out, MatrixD* grad_in, bool,
+                bool) override {
+    if (grad_in) *grad_in = 2 * grad_out;
+  }
+  std::unique_ptr<Layer<double>> clone() const override { return std::make_unique<Twice>(n_); }
+
+ private:
+  int n_;
+};
+
+class RowGradients : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RowGradients, MatchWholeBatchBackwardOfEachRow) {
+  const std::string kind = GetParam();
+  auto net = make_mlp<double>({5,
+                               {7, 6},
+                               2,
+                               kind == "tanh" ? ActivationKind::kTanh : ActivationKind::kReLU,
+                               kind == "layer_norm"});
+  if (kind == "fallback") net.add(std::make_unique<Twice>(2));
+  std::mt19937_64 rng(3);
+  net.initialize(Init::kPyTorchDefault, rng);
+  net.parameters() += 0.1 * VectorD::Random(Eigen::Index(net.num_parameters()));
+  const MatrixD x = MatrixD::Random(8, 5);
+  const RowIndices rows = {6, 1, 4, 0};                           // unordered, not every row
+  MatrixD g = MatrixD::Random(Eigen::Index(rows.size()) + 2, 2);  // extra rows are ignored
+  net.forward(x);
+  net.zero_grad();
+  const MatrixD by_rows = net.input_gradient_of_rows(rows, g);
+  ASSERT_EQ(by_rows.rows(), Eigen::Index(rows.size()));
+  EXPECT_EQ(net.gradients().cwiseAbs().maxCoeff(), 0.0);  // no parameter gradients
+  for (std::size_t k = 0; k < rows.size(); ++k) {  // the reference: the batch with one row set
+    MatrixD one = MatrixD::Zero(8, 2);
+    one.row(rows[k]) = g.row(Eigen::Index(k));
+    net.backward(one, false, true);
+    EXPECT_TRUE(by_rows.row(Eigen::Index(k)).isApprox(net.input_gradient().row(rows[k]), 1e-12))
+        << kind << " row " << rows[k];
+  }
+  EXPECT_THROW(net.input_gradient_of_rows({8}, g), std::out_of_range);
+  EXPECT_THROW(net.input_gradient_of_rows({1, 3, 1}, g), std::invalid_argument);
+  EXPECT_THROW(net.input_gradient_of_rows(rows, MatrixD::Zero(2, 2)), std::invalid_argument);
+}
+
+INSTANTIATE_TEST_SUITE_P(Layers, RowGradients,
+                         ::testing::Values("relu", "tanh", "layer_norm", "fallback"));
+
 TEST(Network, ParametersAreOneContiguousBufferInTorchOrder) {
   auto net = make_mlp<float>({30, {256, 256}, 1, ActivationKind::kReLU});
   const auto named = net.named_parameters("Q1.");

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,16 @@ class Layer {
   /// `grad_in` when it is not null (sized B x in).
   virtual void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                         Matrix<T>* grad_in, bool param_grads, bool accumulate) = 0;
+  /// Input-only backward of some rows of the last forward: for k < rows.size(), row k of
+  /// `grad_in` gets dL/d(in) of forward row rows[k] from row k of `grad_out` (both have at least
+  /// rows.size() rows). Without parameter gradients rows are independent, so the cost scales with
+  /// the rows asked for. Only for layers with has_backward_rows() (Network backpropagates the
+  /// whole batch through others).
+  virtual bool has_backward_rows() const { return false; }
+  virtual void backward_rows(const Matrix<T>& /*out*/, const RowIndices& /*rows*/,
+                             const Matrix<T>& /*grad_out*/, Matrix<T>& /*grad_in*/) {
+    throw std::logic_error("layer " + type() + " has no backward_rows");
+  }
 
   virtual std::unique_ptr<Layer<T>> clone() const = 0;
 };
@@ -75,6 +86,9 @@ class Linear : public Layer<T> {
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  bool has_backward_rows() const override { return true; }
+  void backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                     Matrix<T>& grad_in) override;
   std::unique_ptr<Layer<T>> clone() const override { return std::make_unique<Linear>(in_, out_); }
 
   const T* weight() const { return w_; }
@@ -105,6 +119,9 @@ class ReLU : public Activation<T> {
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  bool has_backward_rows() const override { return true; }
+  void backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                     Matrix<T>& grad_in) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<ReLU>(this->features_);
   }
@@ -118,6 +135,9 @@ class Tanh : public Activation<T> {
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  bool has_backward_rows() const override { return true; }
+  void backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                     Matrix<T>& grad_in) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<Tanh>(this->features_);
   }
@@ -139,6 +159,9 @@ class LayerNorm : public Layer<T> {
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  bool has_backward_rows() const override { return true; }
+  void backward_rows(const Matrix<T>& out, const RowIndices& rows, const Matrix<T>& grad_out,
+                     Matrix<T>& grad_in) override;
   std::unique_ptr<Layer<T>> clone() const override {
     return std::make_unique<LayerNorm>(features_, eps_);
   }
@@ -147,6 +170,8 @@ class LayerNorm : public Layer<T> {
   const Vector<T>& inv_std() const { return rstd_; }
 
  private:
+  template <typename RowOf>
+  void input_gradient(const Matrix<T>& grad_out, Eigen::Index n, RowOf row_of, Matrix<T>& grad_in);
   int features_;
   T eps_;
   T *gamma_ = nullptr, *beta_ = nullptr, *dgamma_ = nullptr, *dbeta_ = nullptr;

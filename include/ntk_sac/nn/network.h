@@ -73,6 +73,13 @@ class Network {
   void backward(const Matrix<T>& grad_output, bool param_grads = true, bool input_grad = false,
                 bool accumulate = true);
 
+  /// dL/d(input) of some distinct rows of the last forward: row k of the result belongs to forward
+  /// row rows[k] and comes from row k of `grad_output` (at least rows.size() rows). No parameter
+  /// gradients, and the cost scales with rows.size(): a loss that reaches each sample through
+  /// only one of several networks (min(Q1, Q2)) backpropagates each sample once. No allocation
+  /// after the first call for a batch size.
+  ConstRows<T> input_gradient_of_rows(const RowIndices& rows, const Matrix<T>& grad_output);
+
   const Matrix<T>& output() const { return acts_.back(); }
   const Matrix<T>& input_gradient() const { return grads_acts_.front(); }
   /// Input of layer i of the last forward (i = num_layers(): the output).
@@ -99,6 +106,8 @@ class Network {
   T* grads_ = nullptr;
   std::vector<Matrix<T>> acts_{1};
   std::vector<Matrix<T>> grads_acts_{1};
+  std::vector<Matrix<T>> row_grads_{1};  // input_gradient_of_rows's, sized for the whole batch
+  std::vector<bool> row_seen_;
 };
 
 /// Several networks laid out one after another in one parameter buffer and one gradient buffer.

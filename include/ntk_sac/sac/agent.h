@@ -109,7 +109,8 @@ class SacAgent {
   Batch batch_;
   nn::MatrixF next_eps_, eps_;
   nn::MatrixF sa_, next_sa_, actor_sa_;  // concat(obs, action) inputs of the critics
-  nn::MatrixF target_q_, dq1_, dq2_, grad_action_, grad_actor_out_;
+  nn::MatrixF target_q_, dq1_, dq2_, grad_action_, grad_action2_, grad_actor_out_;
+  nn::RowIndices rows1_, rows2_;  // the samples whose min(Q1, Q2) is Q1 (Q2)
   nn::VectorF grad_log_prob_;
   SquashedGaussian<float> dist_;
 };
