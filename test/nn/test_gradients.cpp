@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "ntk_sac/nn/conv.h"
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
 
@@ -70,6 +71,61 @@ TEST(Gradients, LayerNormMlp) {
   auto net = make_mlp<double>(spec);
   ASSERT_NE(net.describe().find("layer_norm"), std::string::npos);
   check_gradients(net, 3, 1e-6);
+}
+
+// Two convolutions (strides 2 and 1, an image that stride 2 does not tile exactly), ReLU, then a
+// Linear on the flattened (C, H, W) features: a pixel encoder in miniature.
+Network<double> small_encoder() {
+  Network<double> net;
+  auto conv1 = std::make_unique<Conv2d<double>>(ImageShape{2, 7, 6}, 3, 3, 2);    // -> 3x3x2
+  auto conv2 = std::make_unique<Conv2d<double>>(conv1->output_shape(), 2, 2, 1);  // -> 2x2x1
+  const int features = conv2->out_features();
+  net.add(std::move(conv1));
+  net.add(std::make_unique<ReLU<double>>(net.out_features()));
+  net.add(std::move(conv2));
+  net.add(std::make_unique<Tanh<double>>(features));
+  net.add(std::make_unique<Linear<double>>(features, 3));
+  return net;
+}
+
+TEST(Gradients, ConvolutionalEncoder) {
+  auto net = small_encoder();
+  EXPECT_EQ(net.in_features(), 2 * 7 * 6);
+  check_gradients(net, 3, 1e-7);
+}
+
+TEST(Conv2d, MatchesTheDefinitionInPyTorchLayout) {
+  // out[o, y, x] = b[o] + sum_{c,i,j} W[o, c, i, j] in[c, s y + i, s x + j], all (C, H, W).
+  const ImageShape shape{3, 8, 7};
+  const int filters = 4, k = 3, s = 2;
+  Network<double> net;
+  net.add(std::make_unique<Conv2d<double>>(shape, filters, k, s));
+  std::mt19937_64 rng(5);
+  net.initialize(Init::kPyTorchDefault, rng);
+  const MatrixD x = MatrixD::Random(2, shape.size());
+  const MatrixD y = net.forward(x);
+  const int oh = (8 - k) / s + 1, ow = (7 - k) / s + 1;
+  ASSERT_EQ(y.cols(), filters * oh * ow);
+  const double* w = net.parameters().data();
+  const double* bias = w + filters * shape.channels * k * k;
+  double worst = 0;
+  for (int b = 0; b < 2; ++b)
+    for (int o = 0; o < filters; ++o)
+      for (int r = 0; r < oh; ++r)
+        for (int c = 0; c < ow; ++c) {
+          double expected = bias[o];
+          for (int ch = 0; ch < shape.channels; ++ch)
+            for (int i = 0; i < k; ++i)
+              for (int j = 0; j < k; ++j)
+                expected += w[((o * shape.channels + ch) * k + i) * k + j] *
+                            x(b, (ch * shape.height + s * r + i) * shape.width + s * c + j);
+          worst = std::max(worst, std::abs(y(b, (o * oh + r) * ow + c) - expected));
+        }
+  EXPECT_LT(worst, 1e-12);
+  const auto named = net.named_parameters();
+  EXPECT_EQ(named[0].shape,
+            (std::vector<std::int64_t>{filters, 3, k, k}));  // torch's [out, in, kh, kw]
+  EXPECT_THROW(Conv2d<double>(ImageShape{3, 2, 8}, 4, 3, 1), std::invalid_argument);
 }
 
 TEST(Gradients, BackwardAccumulatesUntilZeroed) {

@@ -1,0 +1,56 @@
+// 2-D convolution for pixel encoders. An image is one batch row in PyTorch's (C, H, W) order, so
+// a convolution is a Layer like any other and its output feeds a Linear layer directly, with the
+// same flattening as torch.flatten(start_dim=1).
+#pragma once
+
+#include "ntk_sac/nn/layer.h"
+
+namespace ntk_sac::nn {
+
+/// Shape of one image: channels x height x width.
+struct ImageShape {
+  int channels = 0, height = 0, width = 0;
+  int size() const { return channels * height * width; }
+  bool operator==(const ImageShape& o) const {
+    return channels == o.channels && height == o.height && width == o.width;
+  }
+};
+
+/// torch.nn.Conv2d(in, out, kernel, stride) without padding: weight [out, in, kernel, kernel],
+/// bias [out]. The batch is lowered to one matrix of patches (one row per output pixel of every
+/// image), so forward and backward are single GEMMs over the whole batch.
+template <typename T>
+class Conv2d : public Layer<T> {
+ public:
+  Conv2d(ImageShape input, int out_channels, int kernel, int stride);
+  std::string type() const override { return "conv2d"; }
+  int in_features() const override { return in_.size(); }
+  int out_features() const override { return out_.size(); }
+  std::vector<ParameterShape> parameter_shapes() const override {
+    return {{"weight", {out_.channels, in_.channels, kernel_, kernel_}}, {"bias", {out_.channels}}};
+  }
+  void bind(T* params, T* grads) override;
+  /// kPyTorchDefault: U(+-1/sqrt(in * kernel^2)) for weight and bias, as torch.nn.Conv2d.
+  /// kOrthogonal: an orthogonal [out, in * kernel^2] weight, zero bias.
+  void initialize(Init scheme, std::mt19937_64& rng) override;
+  void forward(const Matrix<T>& in, Matrix<T>& out) override;
+  void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  std::unique_ptr<Layer<T>> clone() const override {
+    return std::make_unique<Conv2d>(in_, out_.channels, kernel_, stride_);
+  }
+
+  ImageShape input_shape() const { return in_; }
+  ImageShape output_shape() const { return out_; }
+
+ private:
+  int patch_size() const { return in_.channels * kernel_ * kernel_; }
+  ImageShape in_, out_;
+  int kernel_, stride_;
+  T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
+  Matrix<T> patches_;  // [B * out pixels, in * kernel^2], kept for the weight gradient
+  Matrix<T> pixels_;   // [B * out pixels, out channels]: the product, channels last
+  Matrix<T> grad_patches_;
+};
+
+}  // namespace ntk_sac::nn
