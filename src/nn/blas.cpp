@@ -138,11 +138,13 @@ void serial_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const
 // over panels of 16 rows or columns, so every block is whole SIMD panels), each computed by a
 // single-threaded BLAS call: measured ~10-15% faster than OpenBLAS's own threading on the
 // network's square shapes, which synchronises its threads inside each panel. Inside a parallel
-// region (e.g. the two critics on one core each) products stay on the calling thread.
+// region (e.g. the two critics on one core each) products stay on the calling thread. Products
+// down to 2^21 multiply-adds are split too: the skinny output layers (1024 x 1024 x 12) would
+// otherwise be serial work with the second thread idle.
 template <typename T>
 void dispatch_gemm(bool trans_a, bool trans_b, int m, int n, int k, T alpha, const T* a, int lda,
                    const T* b, int ldb, T beta, T* c, int ldc) {
-  if (double(m) * n * k < (1 << 24)) {
+  if (double(m) * n * k < (1 << 21)) {
     serial_gemm(trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
     return;
   }
