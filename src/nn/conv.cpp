@@ -1,5 +1,6 @@
 #include "ntk_sac/nn/conv.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -9,8 +10,9 @@
 namespace ntk_sac::nn {
 
 template <typename T>
-Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride)
-    : in_(input), kernel_(kernel), stride_(stride) {
+Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
+                  Eigen::Index chunk_elements)
+    : in_(input), kernel_(kernel), stride_(stride), chunk_elements_(chunk_elements) {
   if (input.channels < 1 || out_channels < 1 || kernel < 1 || stride < 1 || input.height < kernel ||
       input.width < kernel)
     throw std::invalid_argument("Conv2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
@@ -43,68 +45,89 @@ void Conv2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
 }
 
 template <typename T>
-void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  const Eigen::Index batch = in.rows(), pixels = Eigen::Index(out_.height) * out_.width;
+Eigen::Index Conv2d<T>::chunk_images() const {
+  return std::max<Eigen::Index>(1, chunk_elements_ / (Eigen::Index(pixels()) * patch_size()));
+}
+
+template <typename T>
+void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index count) {
   const int k = kernel_, plane = in_.height * in_.width;
-  patches_.resize(batch * pixels, patch_size());
-  // Row (b, oh, ow) of patches_ is the receptive field of that output pixel, in the weight's
-  // (channel, row, column) order.
-  parallel_blocks(batch, 2, [&](std::int64_t begin, std::int64_t count) {
-    for (Eigen::Index b = begin; b < begin + count; ++b)
+  const Eigen::Index rows = Eigen::Index(chunk_images()) * pixels();
+  if (patches_.rows() != rows || patches_.cols() != patch_size())
+    patches_.resize(rows, patch_size());
+  parallel_blocks(count, 2, [&](std::int64_t begin, std::int64_t n) {
+    for (Eigen::Index b = begin; b < begin + n; ++b)
       for (int oh = 0; oh < out_.height; ++oh)
         for (int ow = 0; ow < out_.width; ++ow) {
-          T* patch = patches_.row(b * pixels + oh * out_.width + ow).data();
-          const T* corner = in.row(b).data() + (oh * stride_) * in_.width + ow * stride_;
+          T* patch = patches_.row((b * out_.height + oh) * out_.width + ow).data();
+          const T* corner = in.row(first + b).data() + (oh * stride_) * in_.width + ow * stride_;
           for (int c = 0; c < in_.channels; ++c)
             for (int i = 0; i < k; ++i)
               for (int j = 0; j < k; ++j) *patch++ = corner[c * plane + i * in_.width + j];
         }
   });
-  pixels_.resize(batch * pixels, out_.channels);
-  pixels_.rowwise() = ConstVectorMap<T>(b_, out_.channels).transpose();
-  gemm<T>(false, true, int(pixels_.rows()), out_.channels, patch_size(), T(1), patches_.data(),
-          patch_size(), w_, patch_size(), T(1), pixels_.data(), out_.channels);
-  // Channels last -> each image's (C, H, W).
-  for (Eigen::Index b = 0; b < batch; ++b)
-    MatrixMap<T>(out.row(b).data(), out_.channels, pixels) =
-        pixels_.middleRows(b * pixels, pixels).transpose();
 }
 
 template <typename T>
-void Conv2d<T>::backward(const Matrix<T>& /*in*/, const Matrix<T>& /*out*/,
-                         const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
-                         bool accumulate) {
-  const Eigen::Index batch = grad_out.rows(), pixels = Eigen::Index(out_.height) * out_.width;
-  const int k = kernel_, plane = in_.height * in_.width;
-  // dL/d(product), channels last again; pixels_ is free after forward.
-  for (Eigen::Index b = 0; b < batch; ++b)
-    pixels_.middleRows(b * pixels, pixels) =
-        ConstMatrixMap<T>(grad_out.row(b).data(), out_.channels, pixels).transpose();
-  if (param_grads) {
-    gemm<T>(true, false, out_.channels, patch_size(), int(pixels_.rows()), T(1), pixels_.data(),
-            out_.channels, patches_.data(), patch_size(), T(accumulate ? 1 : 0), dw_, patch_size());
-    if (accumulate)
-      VectorMap<T>(db_, out_.channels) += pixels_.colwise().sum().transpose();
-    else
-      VectorMap<T>(db_, out_.channels) = pixels_.colwise().sum().transpose();
+void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  const Eigen::Index chunk = chunk_images(), p = pixels();
+  if (pixels_.rows() != chunk * p || pixels_.cols() != out_.channels)
+    pixels_.resize(chunk * p, out_.channels);
+  for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
+    const Eigen::Index count = std::min(chunk, in.rows() - first);
+    lower(in, first, count);
+    pixels_.topRows(count * p).rowwise() = ConstVectorMap<T>(b_, out_.channels).transpose();
+    gemm<T>(false, true, int(count * p), out_.channels, patch_size(), T(1), patches_.data(),
+            patch_size(), w_, patch_size(), T(1), pixels_.data(), out_.channels);
+    for (Eigen::Index b = 0; b < count; ++b)  // channels last -> each image's (C, H, W)
+      MatrixMap<T>(out.row(first + b).data(), out_.channels, p) =
+          pixels_.middleRows(b * p, p).transpose();
   }
-  if (!grad_in) return;
-  grad_patches_.resize(pixels_.rows(), patch_size());
-  gemm<T>(false, false, int(pixels_.rows()), patch_size(), out_.channels, T(1), pixels_.data(),
-          out_.channels, w_, patch_size(), T(0), grad_patches_.data(), patch_size());
-  // Each input pixel gets the sum over the patches it appears in.
-  grad_in->setZero();
-  parallel_blocks(batch, 2, [&](std::int64_t begin, std::int64_t count) {
-    for (Eigen::Index b = begin; b < begin + count; ++b)
-      for (int oh = 0; oh < out_.height; ++oh)
-        for (int ow = 0; ow < out_.width; ++ow) {
-          const T* patch = grad_patches_.row(b * pixels + oh * out_.width + ow).data();
-          T* corner = grad_in->row(b).data() + (oh * stride_) * in_.width + ow * stride_;
-          for (int c = 0; c < in_.channels; ++c)
-            for (int i = 0; i < k; ++i)
-              for (int j = 0; j < k; ++j) corner[c * plane + i * in_.width + j] += *patch++;
-        }
-  });
+}
+
+template <typename T>
+void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
+                         Matrix<T>* grad_in, bool param_grads, bool accumulate) {
+  const Eigen::Index chunk = chunk_images(), p = pixels();
+  const int k = kernel_, plane = in_.height * in_.width;
+  if (pixels_.rows() != chunk * p || pixels_.cols() != out_.channels)
+    pixels_.resize(chunk * p, out_.channels);
+  if (grad_in) {
+    grad_in->setZero();
+    if (grad_patches_.rows() != chunk * p || grad_patches_.cols() != patch_size())
+      grad_patches_.resize(chunk * p, patch_size());
+  }
+  for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
+    const Eigen::Index count = std::min(chunk, in.rows() - first);
+    const int rows = int(count * p);
+    for (Eigen::Index b = 0; b < count; ++b)  // dL/d(product), channels last again
+      pixels_.middleRows(b * p, p) =
+          ConstMatrixMap<T>(grad_out.row(first + b).data(), out_.channels, p).transpose();
+    if (param_grads) {
+      lower(in, first, count);
+      const bool overwrite = first == 0 && !accumulate;
+      gemm<T>(true, false, out_.channels, patch_size(), rows, T(1), pixels_.data(), out_.channels,
+              patches_.data(), patch_size(), T(overwrite ? 0 : 1), dw_, patch_size());
+      VectorMap<T> db(db_, out_.channels);
+      if (overwrite) db.setZero();
+      db += pixels_.topRows(rows).colwise().sum().transpose();
+    }
+    if (!grad_in) continue;
+    gemm<T>(false, false, rows, patch_size(), out_.channels, T(1), pixels_.data(), out_.channels,
+            w_, patch_size(), T(0), grad_patches_.data(), patch_size());
+    // Each input pixel gets the sum over the patches it appears in.
+    parallel_blocks(count, 2, [&](std::int64_t begin, std::int64_t n) {
+      for (Eigen::Index b = begin; b < begin + n; ++b)
+        for (int oh = 0; oh < out_.height; ++oh)
+          for (int ow = 0; ow < out_.width; ++ow) {
+            const T* patch = grad_patches_.row((b * out_.height + oh) * out_.width + ow).data();
+            T* corner = grad_in->row(first + b).data() + (oh * stride_) * in_.width + ow * stride_;
+            for (int c = 0; c < in_.channels; ++c)
+              for (int i = 0; i < k; ++i)
+                for (int j = 0; j < k; ++j) corner[c * plane + i * in_.width + j] += *patch++;
+          }
+    });
+  }
 }
 
 template class Conv2d<float>;

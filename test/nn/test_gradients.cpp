@@ -77,8 +77,9 @@ TEST(Gradients, LayerNormMlp) {
 // Linear on the flattened (C, H, W) features: a pixel encoder in miniature.
 Network<double> small_encoder() {
   Network<double> net;
-  auto conv1 = std::make_unique<Conv2d<double>>(ImageShape{2, 7, 6}, 3, 3, 2);    // -> 3x3x2
-  auto conv2 = std::make_unique<Conv2d<double>>(conv1->output_shape(), 2, 2, 1);  // -> 2x2x1
+  // conv1's work space holds two images' patches (the batch of 3 takes two chunks), conv2's one.
+  auto conv1 = std::make_unique<Conv2d<double>>(ImageShape{2, 7, 6}, 3, 3, 2, 2 * 6 * 18);
+  auto conv2 = std::make_unique<Conv2d<double>>(conv1->output_shape(), 2, 2, 1, 1);
   const int features = conv2->out_features();
   net.add(std::move(conv1));
   net.add(std::make_unique<ReLU<double>>(net.out_features()));
@@ -92,6 +93,16 @@ TEST(Gradients, ConvolutionalEncoder) {
   auto net = small_encoder();
   EXPECT_EQ(net.in_features(), 2 * 7 * 6);
   check_gradients(net, 3, 1e-7);
+  // Without accumulate the first chunk overwrites, later chunks add: the same gradient as
+  // zero_grad + accumulate, whatever was in the buffer.
+  const MatrixD x = MatrixD::Random(3, net.in_features()), g = MatrixD::Random(3, 3);
+  net.forward(x);
+  net.zero_grad();
+  net.backward(g);
+  const VectorD reference = net.gradients();
+  net.gradients().setConstant(7.0);
+  net.backward(g, true, false, /*accumulate=*/false);
+  EXPECT_TRUE(net.gradients().isApprox(reference, 1e-14));
 }
 
 TEST(Conv2d, MatchesTheDefinitionInPyTorchLayout) {
@@ -99,7 +110,7 @@ TEST(Conv2d, MatchesTheDefinitionInPyTorchLayout) {
   const ImageShape shape{3, 8, 7};
   const int filters = 4, k = 3, s = 2;
   Network<double> net;
-  net.add(std::make_unique<Conv2d<double>>(shape, filters, k, s));
+  net.add(std::make_unique<Conv2d<double>>(shape, filters, k, s, 1));  // one image a chunk
   std::mt19937_64 rng(5);
   net.initialize(Init::kPyTorchDefault, rng);
   const MatrixD x = MatrixD::Random(2, shape.size());

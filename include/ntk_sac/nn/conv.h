@@ -17,12 +17,16 @@ struct ImageShape {
 };
 
 /// torch.nn.Conv2d(in, out, kernel, stride) without padding: weight [out, in, kernel, kernel],
-/// bias [out]. The batch is lowered to one matrix of patches (one row per output pixel of every
-/// image), so forward and backward are single GEMMs over the whole batch.
+/// bias [out]. Images are lowered, a chunk of them at a time, to a matrix of patches (one row
+/// per output pixel), so each chunk is one large GEMM; the patches are rebuilt in backward from
+/// the input instead of being kept, so memory stays at one chunk's (~8 MB) whatever the batch.
 template <typename T>
 class Conv2d : public Layer<T> {
  public:
-  Conv2d(ImageShape input, int out_channels, int kernel, int stride);
+  /// `chunk_elements`: the patch matrix of a chunk of images holds at most this many elements
+  /// (or one image's).
+  Conv2d(ImageShape input, int out_channels, int kernel, int stride,
+         Eigen::Index chunk_elements = Eigen::Index(1) << 21);
   std::string type() const override { return "conv2d"; }
   int in_features() const override { return in_.size(); }
   int out_features() const override { return out_.size(); }
@@ -37,7 +41,7 @@ class Conv2d : public Layer<T> {
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
   std::unique_ptr<Layer<T>> clone() const override {
-    return std::make_unique<Conv2d>(in_, out_.channels, kernel_, stride_);
+    return std::make_unique<Conv2d>(in_, out_.channels, kernel_, stride_, chunk_elements_);
   }
 
   ImageShape input_shape() const { return in_; }
@@ -45,11 +49,17 @@ class Conv2d : public Layer<T> {
 
  private:
   int patch_size() const { return in_.channels * kernel_ * kernel_; }
+  int pixels() const { return out_.height * out_.width; }
+  Eigen::Index chunk_images() const;
+  /// Patches of images [first, first + count) of `in` into the first rows of patches_.
+  void lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index count);
   ImageShape in_, out_;
   int kernel_, stride_;
+  Eigen::Index chunk_elements_;
   T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
-  Matrix<T> patches_;  // [B * out pixels, in * kernel^2], kept for the weight gradient
-  Matrix<T> pixels_;   // [B * out pixels, out channels]: the product, channels last
+  // One chunk's work space, rows (image, output row, output column):
+  Matrix<T> patches_;  // [in * kernel^2] each, in the weight's (channel, row, column) order
+  Matrix<T> pixels_;   // [out channels] each: the product (or its gradient), channels last
   Matrix<T> grad_patches_;
 };
 
