@@ -49,39 +49,50 @@ Eigen::Index Conv2d<T>::chunk_images() const {
   return std::max<Eigen::Index>(1, chunk_elements_ / (Eigen::Index(pixels()) * patch_size()));
 }
 
+// patches_ is [in * kernel^2, count * pixels]: row (c, i, j) holds, for every output pixel of
+// every image of the chunk, the input value under kernel tap (i, j) of channel c. Along an output
+// row these are a contiguous run of the input (stride 1) or a strided one, so lowering and its
+// adjoint move whole runs, and the products below are a few large GEMMs whose output is already
+// each image's (C, H, W) order.
 template <typename T>
 void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index count) {
-  const int k = kernel_, plane = in_.height * in_.width;
-  const Eigen::Index rows = Eigen::Index(chunk_images()) * pixels();
-  if (patches_.rows() != rows || patches_.cols() != patch_size())
-    patches_.resize(rows, patch_size());
-  parallel_blocks(count, 2, [&](std::int64_t begin, std::int64_t n) {
-    for (Eigen::Index b = begin; b < begin + n; ++b)
-      for (int oh = 0; oh < out_.height; ++oh)
-        for (int ow = 0; ow < out_.width; ++ow) {
-          T* patch = patches_.row((b * out_.height + oh) * out_.width + ow).data();
-          const T* corner = in.row(first + b).data() + (oh * stride_) * in_.width + ow * stride_;
-          for (int c = 0; c < in_.channels; ++c)
-            for (int i = 0; i < k; ++i)
-              for (int j = 0; j < k; ++j) *patch++ = corner[c * plane + i * in_.width + j];
+  const Eigen::Index p = pixels(), cols = chunk_images() * p;
+  if (patches_.rows() != patch_size() || patches_.cols() != cols)
+    patches_.resize(patch_size(), cols);
+  const int plane = in_.height * in_.width;
+  parallel_blocks(patch_size(), 2, [&](std::int64_t begin, std::int64_t n) {
+    for (std::int64_t r = begin; r < begin + n; ++r) {
+      const int c = int(r) / (kernel_ * kernel_), i = int(r) / kernel_ % kernel_,
+                j = int(r) % kernel_;
+      for (Eigen::Index b = 0; b < count; ++b) {
+        const T* image = in.row(first + b).data() + c * plane + i * in_.width + j;
+        T* dst = patches_.row(r).data() + b * p;
+        for (int oh = 0; oh < out_.height; ++oh, dst += out_.width) {
+          const T* src = image + oh * stride_ * in_.width;
+          if (stride_ == 1)
+            std::copy(src, src + out_.width, dst);
+          else
+            for (int ow = 0; ow < out_.width; ++ow) dst[ow] = src[ow * stride_];
         }
+      }
+    }
   });
 }
 
 template <typename T>
 void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
-  if (pixels_.rows() != chunk * p || pixels_.cols() != out_.channels)
-    pixels_.resize(chunk * p, out_.channels);
+  if (pixels_.rows() != out_.channels || pixels_.cols() != chunk * p)
+    pixels_.resize(out_.channels, chunk * p);
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
     const Eigen::Index count = std::min(chunk, in.rows() - first);
     lower(in, first, count);
-    pixels_.topRows(count * p).rowwise() = ConstVectorMap<T>(b_, out_.channels).transpose();
-    gemm<T>(false, true, int(count * p), out_.channels, patch_size(), T(1), patches_.data(),
-            patch_size(), w_, patch_size(), T(1), pixels_.data(), out_.channels);
-    for (Eigen::Index b = 0; b < count; ++b)  // channels last -> each image's (C, H, W)
+    // [out channels, count * pixels] = W [out, in k^2] x patches
+    gemm<T>(false, false, out_.channels, int(count * p), patch_size(), T(1), w_, patch_size(),
+            patches_.data(), int(patches_.cols()), T(0), pixels_.data(), int(pixels_.cols()));
+    for (Eigen::Index b = 0; b < count; ++b)
       MatrixMap<T>(out.row(first + b).data(), out_.channels, p) =
-          pixels_.middleRows(b * p, p).transpose();
+          (pixels_.middleCols(b * p, p).colwise() + ConstVectorMap<T>(b_, out_.channels));
   }
 }
 
@@ -89,43 +100,46 @@ template <typename T>
 void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
                          Matrix<T>* grad_in, bool param_grads, bool accumulate) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
-  const int k = kernel_, plane = in_.height * in_.width;
-  if (pixels_.rows() != chunk * p || pixels_.cols() != out_.channels)
-    pixels_.resize(chunk * p, out_.channels);
+  const int plane = in_.height * in_.width;
+  if (pixels_.rows() != out_.channels || pixels_.cols() != chunk * p)
+    pixels_.resize(out_.channels, chunk * p);
   if (grad_in) {
     grad_in->setZero();
-    if (grad_patches_.rows() != chunk * p || grad_patches_.cols() != patch_size())
-      grad_patches_.resize(chunk * p, patch_size());
+    if (grad_patches_.rows() != patch_size() || grad_patches_.cols() != chunk * p)
+      grad_patches_.resize(patch_size(), chunk * p);
   }
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
     const Eigen::Index count = std::min(chunk, in.rows() - first);
-    const int rows = int(count * p);
-    for (Eigen::Index b = 0; b < count; ++b)  // dL/d(product), channels last again
-      pixels_.middleRows(b * p, p) =
-          ConstMatrixMap<T>(grad_out.row(first + b).data(), out_.channels, p).transpose();
+    const int cols = int(count * p);
+    for (Eigen::Index b = 0; b < count; ++b)  // dL/d(product), images side by side
+      pixels_.middleCols(b * p, p) =
+          ConstMatrixMap<T>(grad_out.row(first + b).data(), out_.channels, p);
     if (param_grads) {
       lower(in, first, count);
       const bool overwrite = first == 0 && !accumulate;
-      gemm<T>(true, false, out_.channels, patch_size(), rows, T(1), pixels_.data(), out_.channels,
-              patches_.data(), patch_size(), T(overwrite ? 0 : 1), dw_, patch_size());
+      // dW (+)= dY patches^T, db (+)= row sums of dY
+      gemm<T>(false, true, out_.channels, patch_size(), cols, T(1), pixels_.data(),
+              int(pixels_.cols()), patches_.data(), int(patches_.cols()), T(overwrite ? 0 : 1), dw_,
+              patch_size());
       VectorMap<T> db(db_, out_.channels);
       if (overwrite) db.setZero();
-      db += pixels_.topRows(rows).colwise().sum().transpose();
+      db += pixels_.leftCols(cols).rowwise().sum();
     }
     if (!grad_in) continue;
-    gemm<T>(false, false, rows, patch_size(), out_.channels, T(1), pixels_.data(), out_.channels,
-            w_, patch_size(), T(0), grad_patches_.data(), patch_size());
-    // Each input pixel gets the sum over the patches it appears in.
+    // d patches = W^T dY, then each input value gets the sum over the taps that read it.
+    gemm<T>(true, false, patch_size(), cols, out_.channels, T(1), w_, patch_size(), pixels_.data(),
+            int(pixels_.cols()), T(0), grad_patches_.data(), int(grad_patches_.cols()));
     parallel_blocks(count, 2, [&](std::int64_t begin, std::int64_t n) {
       for (Eigen::Index b = begin; b < begin + n; ++b)
-        for (int oh = 0; oh < out_.height; ++oh)
-          for (int ow = 0; ow < out_.width; ++ow) {
-            const T* patch = grad_patches_.row((b * out_.height + oh) * out_.width + ow).data();
-            T* corner = grad_in->row(first + b).data() + (oh * stride_) * in_.width + ow * stride_;
-            for (int c = 0; c < in_.channels; ++c)
-              for (int i = 0; i < k; ++i)
-                for (int j = 0; j < k; ++j) corner[c * plane + i * in_.width + j] += *patch++;
+        for (int r = 0; r < patch_size(); ++r) {
+          const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
+          T* image = grad_in->row(first + b).data() + c * plane + i * in_.width + j;
+          const T* src = grad_patches_.row(r).data() + b * p;
+          for (int oh = 0; oh < out_.height; ++oh, src += out_.width) {
+            T* dst = image + oh * stride_ * in_.width;
+            for (int ow = 0; ow < out_.width; ++ow) dst[ow * stride_] += src[ow];
           }
+        }
     });
   }
 }

@@ -51,16 +51,16 @@ class Conv2d : public Layer<T> {
   int patch_size() const { return in_.channels * kernel_ * kernel_; }
   int pixels() const { return out_.height * out_.width; }
   Eigen::Index chunk_images() const;
-  /// Patches of images [first, first + count) of `in` into the first rows of patches_.
+  /// Patches of images [first, first + count) of `in` into the first columns of patches_.
   void lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index count);
   ImageShape in_, out_;
   int kernel_, stride_;
   Eigen::Index chunk_elements_;
   T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
-  // One chunk's work space, rows (image, output row, output column):
-  Matrix<T> patches_;  // [in * kernel^2] each, in the weight's (channel, row, column) order
-  Matrix<T> pixels_;   // [out channels] each: the product (or its gradient), channels last
-  Matrix<T> grad_patches_;
+  // One chunk's work space, a column per output pixel of each image (image, row, column):
+  Matrix<T> patches_;  // [in * kernel^2, ...], rows in the weight's (channel, row, column) order
+  Matrix<T> pixels_;   // [out channels, ...]: the product, or its gradient
+  Matrix<T> grad_patches_;  // [in * kernel^2, ...]
 };
 
 }  // namespace ntk_sac::nn
