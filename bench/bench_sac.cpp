@@ -9,6 +9,7 @@
 #include <random>
 
 #include "ntk_sac/nn/blas.h"
+#include "ntk_sac/nn/encoder.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/support/allocation_counter.h"
 
@@ -124,6 +125,35 @@ void BM_Act(benchmark::State& state) {
   for (auto _ : state) f.agent->act(obs.data(), false, action.data());
 }
 
+// The pixel encoder (9 x 84 x 84 -> 50) forward and backward with weight and input gradients, as
+// a critic update of pixel SAC runs it; args: batch, threads. GFLOP/s counts the products only.
+void BM_PixelEncoder(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(1)));
+  auto net = nn::make_pixel_encoder<float>({});
+  Rng rng(4);
+  net.initialize(nn::Init::kOrthogonal, rng);
+  const int batch = int(state.range(0));
+  nn::MatrixF pixels = nn::MatrixF::Random(batch, net.in_features()).array().abs();
+  const nn::MatrixF grad = nn::MatrixF::Random(batch, net.out_features());
+  double flops = 0;  // per image: 2 P K F forward, twice that backward (weights and inputs)
+  for (int i = 0; i < net.num_layers(); ++i)
+    if (const auto* conv = dynamic_cast<const nn::Conv2d<float>*>(&net.layer(i))) {
+      const auto in = conv->input_shape(), out = conv->output_shape();
+      flops += 6.0 * out.height * out.width * in.channels * 9 * out.channels;
+    }
+  net.forward(pixels);
+  net.backward(grad, true, true, false);
+  const HotLoopCounts before;
+  for (auto _ : state) {
+    net.forward(pixels);
+    net.backward(grad, true, true, false);
+  }
+  report_allocations(state, before);
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * batch * 1e-9 * double(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+  nn::set_num_threads(1);
+}
+
 void shapes(benchmark::internal::Benchmark* b) {
   b->Args({1024, 1024, 2, 0})->Args({1024, 1024, 2, 1})->Args({1024, 1024, 1, 0});
   b->Args({256, 256, 1, 0});
@@ -139,6 +169,11 @@ BENCHMARK(BM_ActorGradients)->Apply(shapes);
 BENCHMARK(BM_TargetUpdate)
     ->Args({1024, 1024, 2, 0})
     ->Args({256, 256, 1, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_PixelEncoder)
+    ->Args({128, 1})
+    ->Args({128, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Act)->Arg(1024)->Arg(256)->Unit(benchmark::kMicrosecond);

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "ntk_sac/nn/conv.h"
+#include "ntk_sac/nn/encoder.h"
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
 
@@ -103,6 +104,36 @@ TEST(Gradients, ConvolutionalEncoder) {
   net.gradients().setConstant(7.0);
   net.backward(g, true, false, /*accumulate=*/false);
   EXPECT_TRUE(net.gradients().isApprox(reference, 1e-14));
+}
+
+TEST(PixelEncoder, HasSacAeShapesAndNames) {
+  const auto net = make_pixel_encoder<float>({});
+  EXPECT_EQ(net.in_features(), 9 * 84 * 84);
+  EXPECT_EQ(net.out_features(), 50);
+  std::vector<std::string> names;
+  std::vector<std::vector<std::int64_t>> shapes;
+  for (const auto& p : net.named_parameters()) {
+    names.push_back(p.name);
+    shapes.push_back(p.shape);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"convs.0.weight", "convs.0.bias", "convs.1.weight",
+                                             "convs.1.bias", "convs.2.weight", "convs.2.bias",
+                                             "convs.3.weight", "convs.3.bias", "fc.weight",
+                                             "fc.bias", "ln.weight", "ln.bias"}));
+  EXPECT_EQ(shapes[0], (std::vector<std::int64_t>{32, 9, 3, 3}));
+  EXPECT_EQ(shapes[2], (std::vector<std::int64_t>{32, 32, 3, 3}));
+  EXPECT_EQ(shapes[8],
+            (std::vector<std::int64_t>{50, 32 * 35 * 35}));  // 84 -> 41 -> 39 -> 37 -> 35
+}
+
+TEST(Gradients, PixelEncoderInMiniature) {
+  PixelEncoderSpec spec;
+  spec.input = {3, 9, 8};
+  spec.filters = 4;
+  spec.strides = {2, 1};
+  spec.feature_dim = 5;
+  auto net = make_pixel_encoder<double>(spec);
+  check_gradients(net, 2, 1e-7);
 }
 
 TEST(Conv2d, MatchesTheDefinitionInPyTorchLayout) {
