@@ -33,5 +33,5 @@ for r in $(seq 1 "$rounds"); do
   done
 done
 for h in 1024 256; do
-  echo "median ratio $h: $(tr ' ' '\n' <<<"${ratios[$h]}" | grep . | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')"
+  echo "median ratio $h: $(tr ' ' '\n' <<<"${ratios[$h]}" | grep . | sort -n | awk '{ v[NR] = $1 } END { printf "%.3f\n", (v[int((NR + 1) / 2)] + v[int(NR / 2) + 1]) / 2 }')"
 done
