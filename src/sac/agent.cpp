@@ -215,8 +215,14 @@ void SacAgent::compute_actor_gradients(const Batch& batch, const nn::MatrixF& ep
   rows2_.clear();
   for (Eigen::Index i = 0; i < q1a.rows(); ++i) {
     const float weight = q1a(i) == q2a(i) ? -0.5f / b : -1.f / b;
-    if (q1a(i) <= q2a(i)) dq1_(Eigen::Index(rows1_.size()), 0) = weight, rows1_.push_back(i);
-    if (q2a(i) <= q1a(i)) dq2_(Eigen::Index(rows2_.size()), 0) = weight, rows2_.push_back(i);
+    if (q1a(i) <= q2a(i)) {
+      dq1_(Eigen::Index(rows1_.size()), 0) = weight;
+      rows1_.push_back(i);
+    }
+    if (q2a(i) <= q1a(i)) {
+      dq2_(Eigen::Index(rows2_.size()), 0) = weight;
+      rows2_.push_back(i);
+    }
   }
   // One matrix per head: a tied sample gets a share from each, possibly at the same time.
   auto head = [&](nn::Network<float>& q, const nn::RowIndices& rows, const nn::MatrixF& dq,

@@ -211,6 +211,17 @@ TEST_P(SacUpdate, ActorLossAndGradientMatchReferenceAndLeaveCriticGradientsAlone
                   nn::ConstVectorMap<float>(grad.data(), grad.size()), "actor");
 }
 
+// Equal heads tie on every sample: each head then backpropagates every sample at half weight.
+TEST_P(SacUpdate, ActorGradientWhenTheHeadsTieOnEverySample) {
+  agent->critic().q2().parameters() = agent->critic().q1().parameters();
+  UpdateStats stats;
+  agent->compute_actor_gradients(batch, eps, stats);
+  const VectorD phi = as_double(agent->actor().trunk().parameters());
+  const nn::VectorF grad = agent->actor().trunk().gradients();
+  expect_gradient([&](const VectorD& p) { return actor_loss(p); }, phi,
+                  nn::ConstVectorMap<float>(grad.data(), grad.size()), "actor, tied heads");
+}
+
 TEST_P(SacUpdate, AlphaLossAndGradientMatchReference) {
   UpdateStats stats;
   agent->compute_actor_gradients(batch, eps, stats);
