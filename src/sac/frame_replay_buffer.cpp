@@ -1,0 +1,115 @@
+#include "ntk_sac/sac/frame_replay_buffer.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace ntk_sac::sac {
+
+FrameReplayBuffer::FrameReplayBuffer(nn::ImageShape frame, int stack, int action_dim,
+                                     std::int64_t capacity)
+    : frame_(frame), stack_(stack), action_dim_(action_dim), capacity_(capacity) {
+  if (frame.channels < 1 || frame.height < 1 || frame.width < 1 || stack < 1 || action_dim < 1 ||
+      capacity < stack + 1)
+    throw std::invalid_argument(
+        "FrameReplayBuffer: needs a frame of at least 1x1x1, stack >= 1, action_dim >= 1 and a "
+        "capacity of more than stack frames; got " +
+        std::to_string(frame.channels) + "x" + std::to_string(frame.height) + "x" +
+        std::to_string(frame.width) + ", stack " + std::to_string(stack) + ", action_dim " +
+        std::to_string(action_dim) + ", capacity " + std::to_string(capacity));
+  const auto n = std::size_t(capacity);
+  // Uninitialised: pages the run never reaches are never resident.
+  pixels_.reset(new std::uint8_t[n * std::size_t(frame.size())]);
+  action_.reset(new float[n * std::size_t(action_dim)]);
+  reward_.reset(new float[n]);
+  not_done_.reset(new float[n]);
+  episode_start_.reset(new std::int64_t[n]);
+  starts_transition_.reset(new std::uint8_t[n]);
+}
+
+std::size_t FrameReplayBuffer::bytes_per_frame() const {
+  return std::size_t(frame_.size()) + sizeof(float) * std::size_t(action_dim_ + 2) +
+         sizeof(std::int64_t) + 1;
+}
+
+void FrameReplayBuffer::store(const std::uint8_t* frame, std::int64_t episode_start) {
+  const std::int64_t s = slot(frames_);
+  if (frames_ >= capacity_ && starts_transition_[s]) --transitions_;  // evicts the oldest frame
+  std::memcpy(pixels_.get() + s * frame_.size(), frame, std::size_t(frame_.size()));
+  episode_start_[s] = episode_start;
+  starts_transition_[s] = 0;
+  ++frames_;
+}
+
+void FrameReplayBuffer::begin_episode(const std::uint8_t* frame) {
+  store(frame, frames_);
+  in_episode_ = true;
+}
+
+void FrameReplayBuffer::add(const float* action, float reward, float not_done_no_max,
+                            const std::uint8_t* next_frame) {
+  if (!in_episode_) throw std::logic_error("FrameReplayBuffer::add before begin_episode");
+  const std::int64_t s = slot(frames_ - 1);
+  std::copy(action, action + action_dim_, action_.get() + s * action_dim_);
+  reward_[s] = reward;
+  not_done_[s] = not_done_no_max;
+  starts_transition_[s] = 1;
+  ++transitions_;
+  store(next_frame, episode_start_[s]);
+}
+
+bool FrameReplayBuffer::sampleable(std::int64_t f) const {
+  const std::int64_t oldest = std::max<std::int64_t>(0, frames_ - capacity_);
+  if (f < oldest || f + 1 >= frames_ || !starts_transition_[slot(f)]) return false;
+  return std::max(f - stack_ + 1, episode_start_[slot(f)]) >= oldest;
+}
+
+std::int64_t FrameReplayBuffer::size() const {
+  // Every stored transition but those whose stack reaches back past the oldest frame, which can
+  // only start in the oldest stack - 1 frames.
+  const std::int64_t oldest = std::max<std::int64_t>(0, frames_ - capacity_);
+  std::int64_t n = transitions_;
+  for (std::int64_t f = oldest; f < std::min(oldest + stack_ - 1, frames_ - 1); ++f)
+    n -= starts_transition_[slot(f)] && !sampleable(f);
+  return n;
+}
+
+void FrameReplayBuffer::stack_at(std::int64_t f, float* out) const {
+  const std::int64_t start = episode_start_[slot(f)];
+  const int size = frame_.size();
+  for (int j = 0; j < stack_; ++j) {
+    const std::int64_t g = std::max(f - (stack_ - 1) + j, start);
+    nn::VectorMap<float>(out + std::size_t(j) * size, size) =
+        Eigen::Map<const Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>>(
+            pixels_.get() + slot(g) * size, size)
+            .cast<float>() *
+        (1.f / 255.f);
+  }
+}
+
+void FrameReplayBuffer::sample(Batch& batch, Rng& rng) const {
+  const std::int64_t oldest = std::max<std::int64_t>(0, frames_ - capacity_);
+  if (size() == 0) throw std::logic_error("FrameReplayBuffer::sample: no transition to sample");
+  if (batch.obs.cols() != observation_size() || batch.action.cols() != action_dim_)
+    throw std::invalid_argument("FrameReplayBuffer::sample: batch is sized for observations of " +
+                                std::to_string(batch.obs.cols()) + " and actions of " +
+                                std::to_string(batch.action.cols()) + ", the buffer holds " +
+                                std::to_string(observation_size()) + " and " +
+                                std::to_string(action_dim_));
+  for (int i = 0; i < batch.size(); ++i) {
+    std::int64_t f;
+    do {  // rejects the episodes' final frames and stacks reaching evicted frames
+      f = oldest + std::int64_t(uniform_index(rng, std::uint64_t(frames_ - 1 - oldest)));
+    } while (!sampleable(f));
+    stack_at(f, batch.obs.row(i).data());
+    stack_at(f + 1, batch.next_obs.row(i).data());
+    const std::int64_t s = slot(f);
+    std::copy(action_.get() + s * action_dim_, action_.get() + (s + 1) * action_dim_,
+              batch.action.row(i).data());
+    batch.reward(i, 0) = reward_[s];
+    batch.not_done(i, 0) = not_done_[s];
+  }
+}
+
+}  // namespace ntk_sac::sac
