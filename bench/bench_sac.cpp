@@ -69,7 +69,7 @@ struct HotLoopCounts {
 };
 
 // Heap allocations and page faults (first touches of memory) per iteration after warm-up.
-void report_allocations(benchmark::State& state, const HotLoopCounts& before) {
+void report_hot_loop(benchmark::State& state, const HotLoopCounts& before) {
   state.counters["allocs_per_iter"] = benchmark::Counter(
       double(support::allocation_count() - before.allocations), benchmark::Counter::kAvgIterations);
   state.counters["faults_per_iter"] = benchmark::Counter(double(minor_faults() - before.faults),
@@ -84,7 +84,7 @@ void BM_Update(benchmark::State& state) {
   for (int i = 0; i < 3; ++i) f.step(t++);  // warm-up: buffers sized
   const HotLoopCounts before;
   for (auto _ : state) f.step(t++);
-  report_allocations(state, before);
+  report_hot_loop(state, before);
 }
 
 // The same with the batch sampled from the replay buffer, as in training.
@@ -95,7 +95,7 @@ void BM_UpdateSampled(benchmark::State& state) {
   for (int i = 0; i < 3; ++i) f.agent->update(t++);
   const HotLoopCounts before;
   for (auto _ : state) f.agent->update(t++);
-  report_allocations(state, before);
+  report_hot_loop(state, before);
 }
 
 void BM_CriticGradients(benchmark::State& state) {
@@ -148,7 +148,7 @@ void BM_PixelEncoder(benchmark::State& state) {
     net.forward(pixels);
     net.backward(grad, true, true, false);
   }
-  report_allocations(state, before);
+  report_hot_loop(state, before);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * batch * 1e-9 * double(state.iterations()),
                                                  benchmark::Counter::kIsRate);
   nn::set_num_threads(1);

@@ -57,8 +57,7 @@ Eigen::Index Conv2d<T>::chunk_images() const {
 template <typename T>
 void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index count) {
   const Eigen::Index p = pixels(), cols = chunk_images() * p;
-  if (patches_.rows() != patch_size() || patches_.cols() != cols)
-    patches_.resize(patch_size(), cols);
+  patches_.resize(patch_size(), cols);  // a no-op once sized
   const int plane = in_.height * in_.width;
   parallel_blocks(patch_size(), 2, [&](std::int64_t begin, std::int64_t n) {
     for (std::int64_t r = begin; r < begin + n; ++r) {
@@ -82,8 +81,7 @@ void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index coun
 template <typename T>
 void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
-  if (pixels_.rows() != out_.channels || pixels_.cols() != chunk * p)
-    pixels_.resize(out_.channels, chunk * p);
+  pixels_.resize(out_.channels, chunk * p);
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
     const Eigen::Index count = std::min(chunk, in.rows() - first);
     lower(in, first, count);
@@ -101,12 +99,10 @@ void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
                          Matrix<T>* grad_in, bool param_grads, bool accumulate) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
   const int plane = in_.height * in_.width;
-  if (pixels_.rows() != out_.channels || pixels_.cols() != chunk * p)
-    pixels_.resize(out_.channels, chunk * p);
+  pixels_.resize(out_.channels, chunk * p);
   if (grad_in) {
     grad_in->setZero();
-    if (grad_patches_.rows() != patch_size() || grad_patches_.cols() != chunk * p)
-      grad_patches_.resize(patch_size(), chunk * p);
+    grad_patches_.resize(patch_size(), chunk * p);
   }
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
     const Eigen::Index count = std::min(chunk, in.rows() - first);

@@ -65,16 +65,20 @@ void Linear<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
     else
       VectorMap<T>(db_, out_) = grad_out.colwise().sum().transpose();
   }
-  if (grad_in)
-    gemm<T>(false, false, batch, in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0),
-            grad_in->data(), in_);
+  if (grad_in) input_gradient(batch, grad_out, *grad_in);
 }
 
 template <typename T>
 void Linear<T>::backward_rows(const Matrix<T>& /*out*/, const RowIndices& rows,
                               const Matrix<T>& grad_out, Matrix<T>& grad_in) {
-  gemm<T>(false, false, int(rows.size()), in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0),
-          grad_in.data(), in_);
+  input_gradient(int(rows.size()), grad_out, grad_in);
+}
+
+template <typename T>
+void Linear<T>::input_gradient(int rows, const Matrix<T>& grad_out, Matrix<T>& grad_in) const {
+  // dX = dY W over the first `rows` rows
+  gemm<T>(false, false, rows, in_, out_, T(1), grad_out.data(), out_, w_, in_, T(0), grad_in.data(),
+          in_);
 }
 
 // ---- Activations ----------------------------------------------------------------------------

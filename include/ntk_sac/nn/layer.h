@@ -95,6 +95,7 @@ class Linear : public Layer<T> {
   const T* bias() const { return b_; }
 
  private:
+  void input_gradient(int rows, const Matrix<T>& grad_out, Matrix<T>& grad_in) const;
   int in_, out_;
   T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
 };
