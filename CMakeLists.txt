@@ -165,5 +165,6 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_pytorch.py scripts/pytorch_sac_agent.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/install_deps.sh scripts/setup.sh
-  scripts/test.sh DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/install_deps.sh
+  scripts/print_curves.sh scripts/setup.sh scripts/test.sh
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -72,8 +72,5 @@ for init in pretrained init; do
 done
 
 echo "== learning curves (mean eval return)"
-printf '%8s %12s %12s\n' step pretrained random
-paste -d, <(tail -n +2 "$out/sac_pretrained/eval.csv" | cut -d, -f1,2) \
-          <(tail -n +2 "$out/sac_random/eval.csv" | cut -d, -f2) \
-  | awk -F, '{ printf "%8d %12.1f %12.1f\n", $1, $2, $3 }'
+"$(dirname "$0")/print_curves.sh" "$out"
 echo "== done: $out"

@@ -48,10 +48,7 @@ fi
 echo "== NTK of head 1 on the probe pairs (mean |off-diagonal| / mean diagonal: smaller = stronger diagonal)"
 grep -E '^  ntk_(before|after):' "$summary"
 echo "== learning curves (mean eval return; both runs start from critic_init.safetensors)"
-printf '%8s %12s %12s\n' step pretrained random
-paste -d, <(tail -n +2 "$run_dir/sac_pretrained/eval.csv" | cut -d, -f1,2) \
-          <(tail -n +2 "$run_dir/sac_random/eval.csv" | cut -d, -f2) \
-  | awk -F, '{ printf "%8d %12.1f %12.1f\n", $1, $2, $3 }'
+"$(dirname "$0")/print_curves.sh" "$run_dir"
 echo "== heatmaps: $run_dir/ntk_before_after.png (before | after)"
 echo "== bags (rosbag info / rosbag play):"
 find "$run_dir" -name '*.bag' | sort | sed 's/^/   /'
