@@ -1,6 +1,6 @@
 # sim_node parameters (private, loaded with <rosparam command="load" ns="sim" .../>). Defaults in code.
 task: cartpole_swingup     # task name (`ntk_sac tasks` lists them)
-seed: 0                    # seed of the first episode; later episodes continue its generator
+seed: 0                    # run seed: episode e starts from tasks::episode_seed(seed, e), as in `ntk_sac collect`
 action_repeat: 1           # control steps per agent step (rewards summed); pytorch_sac on DMC: 1
 lockstep: true             # true: one agent step per ntk_sac/Action of the current step; false: free running
 realtime_factor: 1.0       # free running only: simulation speed relative to wall time (> 0)

@@ -86,13 +86,15 @@ std::int64_t collect_random(const CollectOptions& options,
   tasks::TaskOptions task_options;
   task_options.action_repeat = options.action_repeat;
   auto task = tasks::make_task(options.task, task_options);
-  std::mt19937_64 policy(options.seed * 0x9E3779B97F4A7C15ULL + 1);
+  std::mt19937_64 policy;
   std::uniform_real_distribution<float> uniform(-1.f, 1.f);
   Eigen::VectorXf action(task->action_dim());
   std::int64_t count = 0;
   for (int ep = 0; ep < options.episodes; ++ep) {
-    // Per-episode seeds, so episode e is the same whatever came before it.
-    task->reset(options.seed * 1000003ULL + std::uint64_t(ep));
+    // Per-episode seeds, so episode e is the same whatever came before it, and the same as
+    // sim_node's episode e under random_agent with the same seed.
+    task->reset(tasks::episode_seed(options.seed, std::uint64_t(ep)));
+    policy.seed(tasks::random_policy_seed(options.seed, std::uint64_t(ep)));
     Transition t;
     t.task = options.task;
     t.episode = std::uint32_t(ep);

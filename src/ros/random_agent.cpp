@@ -1,6 +1,7 @@
 #include "ntk_sac/ros/random_agent.h"
 
 #include "ntk_sac/ros/params.h"
+#include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::ros_nodes {
 
@@ -11,7 +12,7 @@ RandomAgent::RandomAgent(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   shutdown_when_done_ = param(pnh_, "shutdown_when_done", shutdown_when_done_);
   require(seed >= 0, pnh_, "seed", "must be >= 0");
   require(max_steps_ >= 0, pnh_, "max_steps", "must be >= 0");
-  rng_.seed(static_cast<std::uint64_t>(seed) * 0x9E3779B97F4A7C15ull + 1);
+  seed_ = static_cast<std::uint64_t>(seed);
   action_pub_ = nh_.advertise<ntk_sac::Action>("action", 10);
   info_sub_ = nh_.subscribe("task_info", 1, &RandomAgent::on_task_info, this);
   obs_sub_ = nh_.subscribe("observation", 10, &RandomAgent::on_observation, this,
@@ -46,6 +47,8 @@ void RandomAgent::on_observation(const ntk_sac::Observation::ConstPtr& msg) {
   action_.episode = msg->episode;
   action_.step = msg->step;
   action_.action.resize(action_dim_);
+  // Per-episode generators, as `ntk_sac collect`: the same seed gives the same experience.
+  if (msg->step == 0) rng_.seed(tasks::random_policy_seed(seed_, msg->episode));
   for (float& a : action_.action) a = uniform_(rng_);
   action_pub_.publish(action_);
   ++steps_;

@@ -83,7 +83,7 @@ SimNode::SimNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   obs_.header.frame_id = params_.world_frame;
   transition_.task = params_.task;
   transition_.header.frame_id = params_.world_frame;
-  task_->reset(static_cast<std::uint64_t>(params_.seed));
+  task_->reset(tasks::episode_seed(static_cast<std::uint64_t>(params_.seed), 0));
   episode_ = 0;
   obs_.episode = 0;
   obs_.step = 0;
@@ -252,17 +252,13 @@ void SimNode::step(const std::vector<float>& action) {
       }
       return;
     }
-    reset_episode(false, 0);
+    reset_episode(episode_ + 1, std::nullopt);
   }
 }
 
-void SimNode::reset_episode(bool use_seed, std::uint64_t seed) {
-  if (use_seed) {
-    task_->reset(seed);
-  } else {
-    task_->reset();
-  }
-  ++episode_;
+void SimNode::reset_episode(std::uint32_t episode, std::optional<std::uint64_t> seed) {
+  episode_ = episode;
+  task_->reset(seed ? *seed : tasks::episode_seed(static_cast<std::uint64_t>(params_.seed), episode));
   sim_time_ += task_->spec().control_timestep * params_.action_repeat;  // time never goes back
   const Eigen::VectorXf& o = task_->observation();
   obs_.observation.assign(o.data(), o.data() + o.size());
@@ -321,7 +317,8 @@ bool SimNode::on_reset(ntk_sac::Reset::Request& req, ntk_sac::Reset::Response& r
     res.message = "the last episode is done";
     return true;
   }
-  reset_episode(req.use_seed, req.seed);
+  reset_episode(req.use_episode ? req.episode : episode_ + 1,
+                req.use_seed ? std::optional<std::uint64_t>(req.seed) : std::nullopt);
   res.success = true;
   res.message = "episode " + std::to_string(episode_) +
                 (req.use_seed ? " seed " + std::to_string(req.seed) : "");

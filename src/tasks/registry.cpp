@@ -54,6 +54,25 @@ const TaskEntry& find_entry(const std::string& name) {
 
 }  // namespace
 
+namespace {
+// SplitMix64's finaliser: neighbouring (seed, episode) pairs give unrelated seeds.
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+constexpr std::uint64_t kEpisodeStream = 0x657069736f6465ull, kPolicyStream = 0x706f6c696379ull;
+}  // namespace
+
+std::uint64_t episode_seed(std::uint64_t seed, std::uint64_t episode) {
+  return mix(mix(seed ^ kEpisodeStream) + episode);
+}
+
+std::uint64_t random_policy_seed(std::uint64_t seed, std::uint64_t episode) {
+  return mix(mix(seed ^ kPolicyStream) + episode);
+}
+
 std::vector<std::string> task_names() {
   std::vector<std::string> names;
   for (const auto& entry : registry()) names.push_back(entry.spec.name);

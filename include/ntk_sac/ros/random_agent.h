@@ -27,6 +27,7 @@ class RandomAgent {
   ros::NodeHandle nh_, pnh_;
   ros::Subscriber info_sub_, obs_sub_;
   ros::Publisher action_pub_;
+  std::uint64_t seed_ = 0;
   std::mt19937_64 rng_;
   std::uniform_real_distribution<float> uniform_{-1.0f, 1.0f};
   int action_dim_ = -1;

@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,7 +72,8 @@ class SimNode {
   /// Checks an action; returns an empty string if it can be applied, else the reason.
   std::string check_action(const ntk_sac::Action& msg, bool check_step) const;
   void step(const std::vector<float>& action);
-  void reset_episode(bool use_seed, std::uint64_t seed);
+  /// Starts episode `episode` from `seed`, or from its seed in the seeded sequence.
+  void reset_episode(std::uint32_t episode, std::optional<std::uint64_t> seed);
   void start_if_ready();
   void publish_observation();
   void emit_rate_limited();

@@ -157,6 +157,13 @@ class Task {
   Image frame_;
 };
 
+/// Seed of episode `episode` (from 0) of the seeded sequence of run seed `seed`. `ntk_sac collect`,
+/// sim_node and the SAC training loop all reset episode e with it, so that the same seed gives the
+/// same episodes in each of them, whatever came before episode e.
+std::uint64_t episode_seed(std::uint64_t seed, std::uint64_t episode);
+/// Seed of the uniform random policy's generator in episode `episode` (collect and random_agent).
+std::uint64_t random_policy_seed(std::uint64_t seed, std::uint64_t episode);
+
 /// Every task name, sorted.
 std::vector<std::string> task_names();
 /// Creates a task by name and resets it with seed 0; throws std::invalid_argument listing the valid
