@@ -66,7 +66,7 @@ target_compile_definitions(ntk_sac_tasks PRIVATE
   NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
   NTK_SAC_INSTALL_MODEL_DIR="${share_dir}/models")
 
-# SAC: agent, replay buffer, in-process trainer.
+# SAC: agent, replay buffer, the training loop and its settings.
 file(GLOB sac_sources CONFIGURE_DEPENDS src/sac/*.cpp)
 add_library(ntk_sac_sac ${sac_sources})
 target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_nn ntk_sac_tasks yaml-cpp)

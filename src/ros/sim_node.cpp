@@ -258,7 +258,8 @@ void SimNode::step(const std::vector<float>& action) {
 
 void SimNode::reset_episode(std::uint32_t episode, std::optional<std::uint64_t> seed) {
   episode_ = episode;
-  task_->reset(seed ? *seed : tasks::episode_seed(static_cast<std::uint64_t>(params_.seed), episode));
+  task_->reset(seed ? *seed
+                    : tasks::episode_seed(static_cast<std::uint64_t>(params_.seed), episode));
   sim_time_ += task_->spec().control_timestep * params_.action_repeat;  // time never goes back
   const Eigen::VectorXf& o = task_->observation();
   obs_.observation.assign(o.data(), o.data() + o.size());

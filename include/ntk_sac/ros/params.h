@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace ntk_sac::ros_nodes {
@@ -78,6 +79,12 @@ inline void require(bool ok, const ros::NodeHandle& pnh, const std::string& name
   if (!ok) throw std::invalid_argument("parameter " + pnh.resolveName(name) + " " + what);
 }
 
+template <typename Node, typename = void>
+struct has_exit_code : std::false_type {};
+template <typename Node>
+struct has_exit_code<Node, std::void_t<decltype(std::declval<const Node&>().exit_code())>>
+    : std::true_type {};
+
 /// Runs a node's wrapper class: constructs it (reporting a construction error as ROS_FATAL and
 /// exit code 1) and spins. The body of every main() in src/nodes/.
 template <typename Node>
@@ -92,6 +99,7 @@ int run_node(int argc, char** argv, const char* name, int threads = 1) {
       ros::MultiThreadedSpinner spinner(threads);
       spinner.spin();
     }
+    if constexpr (has_exit_code<Node>::value) return node.exit_code();  // a failure in a callback
   } catch (const std::exception& e) {
     ROS_FATAL("%s: %s", name, e.what());
     std::fprintf(stderr, "%s: %s\n", name, e.what());

@@ -1,5 +1,5 @@
-// Settings of the SAC agent and of the in-process trainer. Every default is pytorch_sac's
-// (config/agent/sac.yaml, config/train.yaml; ../shared/reference/facts.md section 1).
+// Settings of the SAC agent and of a training run. Every default is pytorch_sac's
+// (config/agent/sac.yaml, config/train.yaml). Names, help and checks: sac/settings.h.
 #pragma once
 
 #include <cstdint>
@@ -47,6 +47,7 @@ struct SacConfig {
   void validate() const;
 };
 
+/// A training run (sac/training_loop.h): the agent and the loop around it.
 struct TrainConfig {
   std::string task;
   int action_repeat = 1;
@@ -57,6 +58,7 @@ struct TrainConfig {
   std::int64_t eval_every = 10000;
   int eval_episodes = 10;
   std::int64_t checkpoint_every = 10000;
+  bool checkpoint_replay = true;  ///< the replay buffer in checkpoint.safetensors (exact resume)
   std::int64_t log_every = 1000;
   double progress_seconds = 10;
   int threads = 0;  ///< 0: default_threads(sac)
@@ -70,7 +72,8 @@ struct TrainConfig {
 /// machine with two cores or more, else 1 (smaller products do not pay for the threads).
 int default_threads(const SacConfig& sac);
 
-/// YAML of every setting (config.yaml of a run) and back; unknown keys are an error.
+/// YAML of every setting, each with its help as a comment (config.yaml of a run), and back. Unknown
+/// keys and bad values are errors naming the key and its line.
 std::string to_yaml(const TrainConfig& config);
 TrainConfig train_config_from_yaml(const std::string& text);
 

@@ -1,0 +1,40 @@
+// The settings of a SAC training run, each described once (name, default, help, check). A run's
+// config.yaml, the options of `ntk_sac train`, agent_node's ROS parameters and docs/settings.md
+// (`ntk_sac settings --markdown`) all come from this one table.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "ntk_sac/sac/config.h"
+
+namespace ntk_sac::sac {
+
+struct Setting {
+  std::string name;   ///< YAML key and ROS parameter; the CLI option is --name with dashes
+  std::string alias;  ///< a shorter CLI option (without dashes), or empty
+  std::string kind;   ///< integer, number, flag, text, widths, activation or pair
+  std::string help;
+  bool agent = false;      ///< a setting of SacConfig (the agent), not of the run around it
+  bool resumable = false;  ///< may differ when a run is resumed (steps, threads, out, progress)
+  std::function<std::string(const TrainConfig&)> get;           ///< the value as text
+  std::function<void(TrainConfig&, const std::string&)> parse;  ///< throws invalid_argument
+  std::function<std::string(const TrainConfig&)> check;         ///< what is wrong, or "" when valid
+
+  std::string option() const;        ///< --name-with-dashes
+  std::string default_text() const;  ///< get() of a default TrainConfig
+  /// Parses `value` into `config`; the error names the setting and the value.
+  void set(TrainConfig& config, const std::string& value) const;
+};
+
+/// Every setting, in the order of config.yaml.
+const std::vector<Setting>& train_settings();
+/// The setting called `name` (or its alias; dashes count as underscores); throws
+/// std::invalid_argument naming it and listing the settings.
+const Setting& find_setting(const std::string& name);
+
+/// The settings as a markdown table (docs/settings.md): name, CLI option, default, help.
+std::string settings_markdown();
+
+}  // namespace ntk_sac::sac

@@ -1,0 +1,603 @@
+#include "ntk_sac/sac/training_loop.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+
+#include "ntk_sac/nn/blas.h"
+#include "ntk_sac/sac/settings.h"
+#include "ntk_sac/tasks/task.h"
+
+namespace ntk_sac::sac {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kTrainHeader =
+    "step,episode,episode_return,critic_loss,mean_q,actor_loss,alpha_loss,alpha,entropy";
+constexpr const char* kEpisodesHeader = "episode,step,return,length,eval,wall_s";
+
+std::string eval_header(int episodes) {
+  std::string header = "step,mean_return";
+  for (int j = 1; j <= episodes; ++j) header += ",return_" + std::to_string(j);
+  return header;
+}
+
+// Doubles in checkpoint metadata as hexadecimal floats: exact.
+std::string hex(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%a", v);
+  return buf;
+}
+double unhex(const std::string& key, const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0')
+    throw std::runtime_error("checkpoint: " + key + " is not a number");
+  return v;
+}
+std::int64_t integer(const std::string& key, const std::string& s, std::int64_t lo,
+                     std::int64_t hi) {
+  std::int64_t v = 0;
+  std::istringstream in(s);
+  if (!(in >> v) || !in.eof() || v < lo || v > hi)
+    throw std::runtime_error("checkpoint: " + key + " = '" + s + "' is not an integer in [" +
+                             std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Whole files are written next to their place and renamed: a reader never sees half a file.
+void write_file(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    out.close();
+    if (!out) throw std::runtime_error("cannot write " + path.string());
+  }
+  fs::rename(tmp, path);
+}
+
+// Keeps the header and the first `rows` rows: rows written after the checkpoint of an
+// interrupted run are redone by the resumed one.
+void keep_rows(const fs::path& path, std::int64_t rows, const std::string& header) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("run directory: " + path.string() + " is missing");
+  std::string line, kept;
+  if (!std::getline(in, line) || line != header)
+    throw std::runtime_error("run directory: " + path.string() + " does not start with '" + header +
+                             "'");
+  kept = header + "\n";
+  std::int64_t n = 0;
+  while (n < rows && std::getline(in, line)) {
+    kept += line + "\n";
+    ++n;
+  }
+  if (n < rows)
+    throw std::runtime_error("run directory: " + path.string() + " has " + std::to_string(n) +
+                             " rows, its checkpoint counts " + std::to_string(rows));
+  in.close();
+  write_file(path, kept);
+}
+
+// Settings that may change between sessions of one run are left out of the comparison.
+std::string differences(const TrainConfig& saved, const TrainConfig& given) {
+  std::string out;
+  for (const Setting& s : train_settings()) {
+    if (s.resumable) continue;
+    const std::string a = s.get(saved), b = s.get(given);
+    if (a != b) out += "\n  " + s.name + ": saved " + a + ", given " + b;
+  }
+  return out;
+}
+
+void append_row(std::ofstream& csv, const std::string& row) {
+  if (!csv.is_open()) return;
+  csv << row << "\n" << std::flush;
+  if (!csv) throw std::runtime_error("cannot append to a CSV file of the run directory");
+}
+
+std::string format_row(std::initializer_list<double> values, const char* format = "%.6g") {
+  std::string row;
+  char buf[64];
+  for (double v : values) {
+    std::snprintf(buf, sizeof buf, format, v);
+    row += (row.empty() ? "" : ",") + std::string(buf);
+  }
+  return row;
+}
+
+}  // namespace
+
+double EvalRecord::mean() const {
+  double m = 0;
+  for (double r : returns) m += r / double(returns.size());
+  return m;
+}
+
+std::optional<TrainConfig> TrainingLoop::saved_config(const std::string& out) {
+  if (out.empty()) return std::nullopt;
+  const fs::path path = fs::path(out) / "config.yaml";
+  if (!fs::exists(path)) return std::nullopt;
+  return train_config_from_yaml(read_file(path));
+}
+
+std::string TrainingLoop::checkpoint_path() const {
+  return (fs::path(config_.out) / "checkpoint.safetensors").string();
+}
+
+std::uint64_t TrainingLoop::episode_seed() const {
+  return tasks::episode_seed(config_.seed, std::uint64_t(episode_));
+}
+
+TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* progress)
+    : config_(std::move(config)), shape_(std::move(shape)), progress_(progress) {
+  files_ = !config_.out.empty();
+  config_.validate();
+  if (shape_.name != config_.task)
+    throw std::invalid_argument("task: the settings name " + config_.task +
+                                " but the environment is " + shape_.name);
+  if (shape_.action_repeat != config_.action_repeat)
+    throw std::invalid_argument(
+        "action_repeat: the settings give " + std::to_string(config_.action_repeat) +
+        " but the environment repeats actions " + std::to_string(shape_.action_repeat) + " times");
+  const bool has_checkpoint = files_ && fs::exists(checkpoint_path());
+
+  CriticSpec spec;
+  spec.obs_dim = shape_.obs_dim;
+  spec.action_dim = shape_.action_dim;
+  spec.hidden = config_.sac.hidden;
+  spec.activation = config_.sac.activation;
+  if (!config_.critic_init.empty() && !has_checkpoint) {
+    if (!fs::is_regular_file(config_.critic_init))
+      throw std::invalid_argument("critic_init: no file '" + config_.critic_init + "'");
+    check_critic_file(config_.critic_init, spec);
+  }
+  if (files_) check_run_directory(has_checkpoint);
+
+  nn::set_num_threads(config_.resolved_threads());
+  agent_ = std::make_unique<SacAgent>(shape_.obs_dim, shape_.action_dim, config_.sac, config_.seed,
+                                      shape_.episode_length);
+  action_.resize(shape_.action_dim);
+  last_obs_.resize(std::size_t(shape_.obs_dim));
+  episode_actions_.reserve(std::size_t(shape_.episode_length) * action_size());
+  next_eval_ = config_.eval_every;
+  next_checkpoint_ = config_.checkpoint_every;
+  session_start_ = last_progress_ = last_row_time_ = std::chrono::steady_clock::now();
+  if (has_checkpoint) {
+    resume();
+  } else {
+    start_fresh();
+  }
+}
+
+TrainingLoop::~TrainingLoop() = default;
+
+void TrainingLoop::check_run_directory(bool has_checkpoint) {
+  if (has_checkpoint) {
+    const auto saved = saved_config(config_.out);
+    if (!saved)
+      throw std::invalid_argument("'" + config_.out +
+                                  "' holds a checkpoint but no config.yaml; use another out");
+    const std::string diff = differences(*saved, config_);
+    if (!diff.empty())
+      throw std::invalid_argument("'" + config_.out +
+                                  "' holds a run with other settings (only steps, threads and "
+                                  "progress_seconds may change on resume); use another out:" +
+                                  diff);
+  }
+  const fs::path out(config_.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out))
+    throw std::invalid_argument("out: cannot create directory '" + config_.out +
+                                "': " + (ec ? ec.message() : "not a directory"));
+  const fs::path probe = out / ".write_test";
+  {
+    std::ofstream f(probe);
+    f << "x";
+    f.close();
+    const bool ok = bool(f);
+    fs::remove(probe, ec);
+    if (!ok) throw std::invalid_argument("out: directory '" + config_.out + "' is not writable");
+  }
+}
+
+void TrainingLoop::start_fresh() {
+  if (!config_.critic_init.empty()) agent_->set_critic(load_critic(config_.critic_init));
+  if (!files_) return;
+  const fs::path out(config_.out);
+  TrainConfig used = config_;
+  used.threads = config_.resolved_threads();
+  write_file(out / "config.yaml", to_yaml(used));
+  write_file(out / "eval.csv", eval_header(config_.eval_episodes) + "\n");
+  write_file(out / "train.csv", std::string(kTrainHeader) + "\n");
+  write_file(out / "episodes.csv", std::string(kEpisodesHeader) + "\n");
+  save_critic_init();
+  eval_csv_.open(out / "eval.csv", std::ios::app);
+  train_csv_.open(out / "train.csv", std::ios::app);
+  episodes_csv_.open(out / "episodes.csv", std::ios::app);
+}
+
+void TrainingLoop::save_critic_init() {
+  save_critic((fs::path(config_.out) / "critic_init.safetensors").string(), agent_->critic(),
+              {{"task", config_.task}, {"step", "0"}});
+}
+
+void TrainingLoop::set_initial_critic(const std::string& path) {
+  if (step_ > 0 || resumed_ || in_episode_)
+    throw std::logic_error("training loop: a critic can only be set before the first step");
+  if (!fs::is_regular_file(path))
+    throw std::invalid_argument("critic_init: no file '" + path + "'");
+  check_critic_file(path, agent_->critic_spec());
+  agent_->set_critic(load_critic(path));
+  config_.critic_init = path;
+  if (!files_) return;
+  TrainConfig used = config_;
+  used.threads = config_.resolved_threads();
+  write_file(fs::path(config_.out) / "config.yaml", to_yaml(used));
+  save_critic_init();
+}
+
+void TrainingLoop::resume() {
+  const nn::SafeTensors st = nn::load_safetensors(checkpoint_path());
+  if (st.meta("loop.checkpoint_replay") != "1")
+    throw std::invalid_argument(checkpoint_path() +
+                                " holds no replay buffer (checkpoint_replay false): the run "
+                                "cannot be resumed exactly; use another out");
+  agent_->load(st);
+  constexpr std::int64_t kMax = std::int64_t(1) << 53;
+  auto get = [&](const char* key, std::int64_t lo, std::int64_t hi) {
+    return integer(key, st.meta(std::string("loop.") + key), lo, hi);
+  };
+  step_ = get("step", 0, kMax);
+  updates_ = get("updates", 0, step_);
+  episode_ = get("episode", 0, kMax);
+  train_episodes_ = get("train_episodes", 0, episode_ + 1);
+  in_episode_ = get("in_episode", 0, 1) == 1;
+  eval_episode_ = get("eval_episode", 0, 1) == 1;
+  done_ = get("done", 0, 1) == 1;
+  next_eval_ = get("next_eval", 0, kMax);
+  next_checkpoint_ = get("next_checkpoint", 0, kMax);
+  eval_left_ = int(get("eval_left", 0, config_.eval_episodes));
+  eval_step_ = get("eval_step", 0, step_);
+  last_eval_step_ = get("last_eval_step", -1, step_);
+  rows_eval_ = get("rows_eval", 0, kMax);
+  rows_train_ = get("rows_train", 0, kMax);
+  rows_episodes_ = get("rows_episodes", 0, kMax);
+  stat_count_ = get("stat_count", 0, kMax);
+  actor_stat_count_ = get("actor_stat_count", 0, kMax);
+  episode_return_ = unhex("episode_return", st.meta("loop.episode_return"));
+  last_train_return_ = unhex("last_train_return", st.meta("loop.last_train_return"));
+  wall_before_ = unhex("wall_s", st.meta("loop.wall_s"));
+  st.read("loop.stat_sums", {6}, stat_sums_);
+  const std::int64_t done_evals = get("eval_returns", 0, config_.eval_episodes);
+  eval_returns_.resize(std::size_t(done_evals));
+  if (done_evals) st.read("loop.eval_returns", {done_evals}, eval_returns_.data());
+  const std::int64_t a = shape_.action_dim;
+  const std::int64_t length = get("episode_step", 0, shape_.episode_length);
+  episode_actions_.resize(std::size_t(length * a));
+  if (length) {
+    st.read("loop.episode_actions", {length, a}, episode_actions_.data());
+    st.read("loop.last_obs", {shape_.obs_dim}, last_obs_.data());
+  }
+  if (in_episode_) {
+    // The environment's state is the episode's seed and the actions taken since: replay them.
+    replay_actions_ = episode_actions_;
+    replay_next_ = 0;
+    replay_last_obs_ = last_obs_;
+    in_episode_ = false;
+  }
+  const fs::path out(config_.out);
+  keep_rows(out / "eval.csv", rows_eval_, eval_header(config_.eval_episodes));
+  keep_rows(out / "train.csv", rows_train_, kTrainHeader);
+  keep_rows(out / "episodes.csv", rows_episodes_, kEpisodesHeader);
+  TrainConfig used = config_;
+  used.threads = config_.resolved_threads();
+  write_file(out / "config.yaml", to_yaml(used));
+  eval_csv_.open(out / "eval.csv", std::ios::app);
+  train_csv_.open(out / "train.csv", std::ios::app);
+  episodes_csv_.open(out / "episodes.csv", std::ios::app);
+  // A longer budget than the finished run's: go on training.
+  if (done_ && step_ < config_.steps) done_ = false;
+  resumed_ = true;
+}
+
+TrainingLoop::Request TrainingLoop::on_step(const EnvStep& s) {
+  learn();
+  if (done_) return Request::kDone;
+  if (files_ && step_ >= next_checkpoint_ && !replaying()) {
+    while (next_checkpoint_ <= step_) next_checkpoint_ += config_.checkpoint_every;
+    save_checkpoint();
+  }
+  if (!in_episode_) {
+    if (!s.first)
+      throw std::logic_error("training loop: expected the first observation of episode " +
+                             std::to_string(episode_));
+    in_episode_ = true;
+  } else if (!replaying()) {
+    return after_action(s);
+  }
+  if (replaying()) {
+    if (s.episode_over)
+      throw std::runtime_error(checkpoint_path() +
+                               ": replaying the interrupted episode ended it early (a different "
+                               "build or task version?)");
+    const float* a = &replay_actions_[replay_next_ * action_size()];
+    std::copy(a, a + action_size(), action_.data());
+    if (++replay_next_ * action_size() == replay_actions_.size() &&
+        std::memcmp(s.observation, replay_last_obs_.data(),
+                    sizeof(float) * replay_last_obs_.size()) != 0)
+      throw std::runtime_error(checkpoint_path() +
+                               ": replaying the interrupted episode did not reproduce its state "
+                               "(a different build or task version?)");
+    if (!replaying()) std::copy(s.observation, s.observation + shape_.obs_dim, last_obs_.data());
+    return Request::kAct;
+  }
+  return decide(s.observation);
+}
+
+TrainingLoop::Request TrainingLoop::after_action(const EnvStep& s) {
+  episode_return_ += s.reward;
+  if (!eval_episode_) {
+    // An unstable simulation's last transition is not physics: dropped. Time limits bootstrap.
+    if (!s.unstable)
+      agent_->observe(last_obs_.data(), &episode_actions_[episode_actions_.size() - action_size()],
+                      float(s.reward), s.observation, s.terminal);
+    if (step_ % config_.log_every == 0) write_train_row();
+  }
+  if (s.episode_over) return end_episode(/*cut=*/false);
+  if (!eval_episode_ && step_ >= config_.steps) return end_episode(/*cut=*/true);
+  return decide(s.observation);
+}
+
+TrainingLoop::Request TrainingLoop::decide(const float* observation) {
+  if (eval_episode_) {
+    agent_->act(observation, true, action_.data());
+  } else {
+    agent_->explore(observation, step_, action_.data());
+    learn_pending_ = true;  // update(step_) before the step count moves on
+  }
+  std::copy(observation, observation + shape_.obs_dim, last_obs_.data());
+  episode_actions_.insert(episode_actions_.end(), action_.data(), action_.data() + action_size());
+  print_progress(false);
+  return Request::kAct;
+}
+
+void TrainingLoop::learn() {
+  if (!learn_pending_) return;
+  learn_pending_ = false;
+  UpdateStats stats;
+  if (agent_->update(step_, &stats)) {
+    ++updates_;
+    stat_sums_[0] += stats.critic_loss;
+    stat_sums_[1] += stats.mean_q;
+    stat_sums_[2] += stats.alpha;
+    ++stat_count_;
+    if (stats.actor_updated) {
+      stat_sums_[3] += stats.actor_loss;
+      stat_sums_[4] += stats.alpha_loss;
+      stat_sums_[5] += stats.entropy;
+      ++actor_stat_count_;
+    }
+  }
+  ++step_;
+}
+
+TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
+  (void)cut;  // a cut episode is recorded like a finished one; its length says where it stopped
+  EpisodeRecord record;
+  record.episode = episode_;
+  record.step = step_;
+  record.length = std::int64_t(episode_actions_.size() / action_size());
+  record.episode_return = episode_return_;
+  record.eval = eval_episode_;
+  record.wall_s = wall_seconds();
+  char row[160];
+  std::snprintf(row, sizeof row, "%lld,%lld,%.4f,%lld,%d,%.3f",
+                static_cast<long long>(record.episode), static_cast<long long>(record.step),
+                record.episode_return, static_cast<long long>(record.length), record.eval ? 1 : 0,
+                record.wall_s);
+  append_row(episodes_csv_, row);
+  ++rows_episodes_;
+  if (on_episode) on_episode(record);
+
+  if (eval_episode_) {
+    eval_returns_.push_back(episode_return_);
+    if (--eval_left_ == 0) {
+      EvalRecord eval{eval_step_, eval_returns_};
+      std::string line = std::to_string(eval_step_) + "," + format_row({eval.mean()}, "%.4f");
+      for (double r : eval_returns_) line += "," + format_row({r}, "%.4f");
+      append_row(eval_csv_, line);
+      ++rows_eval_;
+      last_eval_step_ = eval_step_;
+      last_eval_ = eval;
+      eval_returns_.clear();
+      eval_episode_ = false;
+      if (on_eval) on_eval(eval);
+    }
+  } else {
+    ++train_episodes_;
+    last_train_return_ = episode_return_;
+    const bool over = step_ >= config_.steps;
+    if (config_.eval_episodes > 0 && (step_ >= next_eval_ || over) && last_eval_step_ != step_) {
+      eval_left_ = config_.eval_episodes;
+      eval_step_ = step_;
+      eval_episode_ = true;
+    }
+    while (next_eval_ <= step_) next_eval_ += config_.eval_every;
+  }
+  start_episode(episode_ + 1);
+  if (!eval_episode_ && step_ >= config_.steps) {
+    done_ = true;
+    if (files_) save_checkpoint();
+    print_progress(true);
+    return Request::kDone;
+  }
+  return Request::kReset;
+}
+
+void TrainingLoop::start_episode(std::int64_t episode) {
+  episode_ = episode;
+  in_episode_ = false;
+  episode_return_ = 0;
+  episode_actions_.clear();
+}
+
+void TrainingLoop::write_train_row() {
+  TrainRecord r;
+  r.step = step_;
+  r.episodes = train_episodes_;
+  r.updates = updates_;
+  r.last_return = last_train_return_;
+  auto mean = [](double sum, std::int64_t n) { return n ? sum / double(n) : 0.0; };
+  r.critic_loss = mean(stat_sums_[0], stat_count_);
+  r.mean_q = mean(stat_sums_[1], stat_count_);
+  r.alpha = stat_count_ ? mean(stat_sums_[2], stat_count_) : agent_->alpha();
+  r.actor_loss = mean(stat_sums_[3], actor_stat_count_);
+  r.alpha_loss = mean(stat_sums_[4], actor_stat_count_);
+  r.entropy = mean(stat_sums_[5], actor_stat_count_);
+  const auto now = std::chrono::steady_clock::now();
+  const double dt = std::chrono::duration<double>(now - last_row_time_).count();
+  r.steps_per_second = dt > 0 ? double(step_ - last_row_step_) / dt : 0;
+  last_row_time_ = now;
+  last_row_step_ = step_;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%lld,%lld,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g",
+                static_cast<long long>(r.step), static_cast<long long>(r.episodes), r.last_return,
+                r.critic_loss, r.mean_q, r.actor_loss, r.alpha_loss, r.alpha, r.entropy);
+  append_row(train_csv_, buf);
+  ++rows_train_;
+  for (double& s : stat_sums_) s = 0;
+  stat_count_ = actor_stat_count_ = 0;
+  if (on_train_row) on_train_row(r);
+}
+
+double TrainingLoop::wall_seconds() const {
+  return wall_before_ +
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - session_start_).count();
+}
+
+std::string TrainingLoop::save_checkpoint() {
+  if (!files_) throw std::logic_error("training loop: no run directory (out) to save into");
+  learn();
+  nn::SafeTensors st;
+  agent_->save(st, config_.checkpoint_replay);
+  st.metadata["format"] = "ntk_sac.sac_run";
+  st.metadata["task"] = config_.task;
+  st.metadata["config"] = to_yaml(config_);
+  auto put = [&](const char* key, std::int64_t v) {
+    st.metadata[std::string("loop.") + key] = std::to_string(v);
+  };
+  // Saved between two steps, the current episode is either awaiting its first observation or
+  // awaiting the observation that follows its last action.
+  const bool in_episode = in_episode_ || !replay_actions_.empty();
+  put("checkpoint_replay", config_.checkpoint_replay);
+  put("step", step_);
+  put("updates", updates_);
+  put("episode", episode_);
+  put("train_episodes", train_episodes_);
+  put("in_episode", in_episode);
+  put("eval_episode", eval_episode_);
+  put("done", done_);
+  put("next_eval", next_eval_);
+  put("next_checkpoint", next_checkpoint_);
+  put("eval_left", eval_left_);
+  put("eval_step", eval_step_);
+  put("last_eval_step", last_eval_step_);
+  put("rows_eval", rows_eval_);
+  put("rows_train", rows_train_);
+  put("rows_episodes", rows_episodes_);
+  put("stat_count", stat_count_);
+  put("actor_stat_count", actor_stat_count_);
+  put("eval_returns", std::int64_t(eval_returns_.size()));
+  st.metadata["loop.episode_return"] = hex(episode_return_);
+  st.metadata["loop.last_train_return"] = hex(last_train_return_);
+  st.metadata["loop.wall_s"] = hex(wall_seconds());
+  st.add("loop.stat_sums", {6}, stat_sums_);
+  if (!eval_returns_.empty())
+    st.add("loop.eval_returns", {std::int64_t(eval_returns_.size())}, eval_returns_.data());
+  const auto a = std::int64_t(action_size());
+  const auto length = std::int64_t(episode_actions_.size()) / a;
+  put("episode_step", length);
+  if (length) {
+    st.add("loop.episode_actions", {length, a}, episode_actions_.data());
+    st.add("loop.last_obs", {shape_.obs_dim},
+           replaying() ? replay_last_obs_.data() : last_obs_.data());
+  }
+  nn::save_safetensors(checkpoint_path(), st);
+
+  const std::map<std::string, std::string> extra{{"task", config_.task},
+                                                 {"step", std::to_string(step_)}};
+  save_critic((fs::path(config_.out) / "critic.safetensors").string(), agent_->critic(), extra);
+  nn::SafeTensors actor;
+  actor.metadata = extra;
+  agent_->actor().add_to(actor);
+  nn::save_safetensors((fs::path(config_.out) / "actor.safetensors").string(), actor);
+  return checkpoint_path();
+}
+
+void TrainingLoop::print_progress(bool force) {
+  if (!progress_) return;
+  const auto now = std::chrono::steady_clock::now();
+  const double since = std::chrono::duration<double>(now - last_progress_).count();
+  if (!force && since < config_.progress_seconds) return;
+  const double rate = since > 0 ? double(step_ - last_progress_step_) / since : 0;
+  const double eta = rate > 0 ? double(config_.steps - step_) / rate : 0;
+  char buf[256], eval[64] = "none yet";
+  if (last_eval_)
+    std::snprintf(eval, sizeof eval, "%.1f @ %lld", last_eval_->mean(),
+                  static_cast<long long>(last_eval_->step));
+  std::snprintf(buf, sizeof buf,
+                "step %lld/%lld  %.0f steps/s  episodes %lld (last return %.1f)  eval %s  ETA "
+                "%dh%02dm%02ds",
+                static_cast<long long>(step_), static_cast<long long>(config_.steps), rate,
+                static_cast<long long>(train_episodes_), last_train_return_, eval, int(eta) / 3600,
+                int(eta) / 60 % 60, int(eta) % 60);
+  *progress_ << buf << std::endl;
+  last_progress_ = now;
+  last_progress_step_ = step_;
+}
+
+TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat) {
+  return TaskShape{name, task.obs_dim(), task.action_dim(), task.episode_length(), action_repeat};
+}
+
+bool run_in_process(TrainingLoop& loop, tasks::Task& task, const std::function<bool()>& stop) {
+  Eigen::VectorXf action(task.action_dim());
+  auto request = loop.begin();
+  while (request != TrainingLoop::Request::kDone) {
+    EnvStep s;
+    if (request == TrainingLoop::Request::kReset) {
+      task.reset(loop.episode_seed());
+      s.first = true;
+    } else {
+      std::copy(loop.action(), loop.action() + action.size(), action.data());
+      const tasks::StepResult r = task.step(action);
+      s.reward = r.reward;
+      s.terminal = r.terminal;
+      s.unstable = r.unstable;
+      s.episode_over = r.episode_over();
+    }
+    s.observation = task.observation().data();
+    request = loop.on_step(s);
+    loop.learn();  // pytorch_sac's order: the action, the update, then the environment's step
+    if (stop && request != TrainingLoop::Request::kDone && stop()) {
+      loop.save_checkpoint();
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace ntk_sac::sac
