@@ -128,7 +128,7 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
       ${GTEST_MAIN_LIBRARIES})
   endforeach()
-  foreach(graph_test agent_node pipeline pretrain_node sim_node)
+  foreach(graph_test agent_node agent_vs_cli pipeline pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
     foreach(node ${nodes})
@@ -136,6 +136,9 @@ if(CATKIN_ENABLE_TESTING)
     endforeach()
   endforeach()
   add_dependencies(tests ntk_sac_cli)
+  # The settings table's copies in docs/ and config/ against the table itself.
+  add_test(NAME settings_docs COMMAND ${PROJECT_SOURCE_DIR}/test/cli/settings_docs.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)

@@ -1,29 +1,41 @@
-# agent_node parameters (private). Defaults in code; SAC defaults are pytorch_sac's (sac/config.h).
-seed: 1                    # agent seed (networks, exploration, replay sampling)
-steps: 0                   # training environment steps; 0: unlimited
-eval_every: 10000          # evaluate after the training episode reaching each multiple of this
-eval_episodes: 10          # deterministic (tanh(mu)) evaluation episodes; 0: none
-out_dir: ""                # eval.csv, episodes.csv, checkpoint.safetensors, critic.safetensors; "": no files
-critic_init: ""            # pretrained critic (safetensors) for both critics and the target
-autostart: true            # false: wait for ~start or ~load_critic before acting
-checkpoint_every: 0        # steps between checkpoints; 0: at the end and on shutdown (SIGINT) only
-checkpoint_replay: true    # include the replay buffer in checkpoint.safetensors
-stats_every: 1000          # steps between train_stats messages; 0: none
-threads: 0                 # compute threads; 0: 2 for widths >= 256 (and 2+ cores), else 1
-shutdown_when_done: true   # shut down when `steps` are done and evaluated
-# SAC (pytorch_sac's config/agent/sac.yaml)
-hidden: [1024, 1024]       # actor and critic hidden widths
-activation: relu           # relu | tanh
-batch_size: 1024
-discount: 0.99
-init_temperature: 0.1
-learnable_temperature: true
-actor_lr: 1.0e-4
-critic_lr: 1.0e-4
-alpha_lr: 1.0e-4
-critic_tau: 0.005
-actor_update_frequency: 1
-critic_target_update_frequency: 2
-replay_capacity: 1000000   # transitions
-num_seed_steps: 5000       # uniform random actions and no updates before this step
-parallel_critics: true     # with threads >= 2: the two critics on one thread each (faster at every width)
+# agent_node parameters (private). The training settings are those of `ntk_sac train`, under the
+# same names, from the one table in sac/settings.h (docs/settings.md); task and action_repeat are
+# the simulator's. The block between the markers is `ntk_sac settings --format ros` (a test keeps
+# them equal); defaults are pytorch_sac's.
+# --- settings
+steps: 1000000  # training environment steps (agent steps) in all
+seed: 1  # seed of the networks, the replay sampling, the policy noise and the episodes
+out: ""  # run directory: config.yaml, CSVs, checkpoints; a run there is resumed
+critic_init: ""  # double critic (safetensors) both critics and the target start from; empty: the agent's own random initialisation (only read when a run starts)
+eval_every: 10000  # evaluate after the training episode in which the step count reaches a multiple of this (and at the end)
+eval_episodes: 10  # deterministic episodes per evaluation (0: none)
+checkpoint_every: 10000  # training steps between checkpoints (also at the end and on SIGINT)
+checkpoint_replay: true  # store the replay buffer in checkpoints (false: smaller files, no resume)
+log_every: 1000  # training steps between train.csv rows (and train_stats messages)
+progress_seconds: 1e+01  # seconds between progress lines
+threads: 0  # GEMM threads; 0: 2 for widths >= 256 on two cores or more, else 1
+hidden: 1024,1024  # hidden widths of actor and critic, e.g. 1024,1024
+activation: relu  # hidden activation of actor and critic: relu or tanh
+log_std_min: -5  # lower bound of the actor's log standard deviation
+log_std_max: 2  # upper bound of the actor's log standard deviation
+batch_size: 1024  # transitions per update
+discount: 0.99  # discount factor gamma
+init_temperature: 0.1  # initial alpha
+learnable_temperature: true  # learn alpha (false: alpha stays init_temperature)
+target_entropy: auto  # target entropy of the temperature loss; auto: -|A|
+actor_lr: 0.0001  # actor learning rate (Adam)
+critic_lr: 0.0001  # critic learning rate (Adam)
+alpha_lr: 0.0001  # temperature learning rate (Adam)
+actor_betas: 0.9,0.999  # actor Adam betas
+critic_betas: 0.9,0.999  # critic Adam betas
+alpha_betas: 0.9,0.999  # temperature Adam betas
+critic_tau: 0.005  # soft target update coefficient
+actor_update_frequency: 1  # updates per actor and temperature update
+critic_target_update_frequency: 2  # updates per soft target update
+replay_capacity: 1000000  # replay buffer capacity in transitions
+num_seed_steps: 5000  # uniform random actions and no updates for this many first steps
+parallel_critics: true  # with 2+ threads, Q1 and Q2 on one thread each (false: one after the other on all threads)
+# --- settings end
+# agent_node only
+autostart: true  # false: wait for ~start or ~load_critic before acting
+shutdown_when_done: true  # shut down when the steps are done and evaluated

@@ -13,6 +13,8 @@ render: false              # render images every step even without subscribers (
 image_width: 84            # `image` size (rgb8)
 image_height: 84
 max_episodes: 0            # 0: run forever; N: stop after N episodes
+auto_reset: true           # start the next episode of the sequence at once; false: wait for a `reset`
+                           # call (agent_node starts every episode itself: train.launch sets false)
 shutdown_when_done: true   # after max_episodes, shut the node down (1 s later, so bags get the last messages)
 wait_for_subscribers: 0    # do not start before `transition` has this many subscribers (1 for rosbag record)
 resend_period: 1.0         # wall seconds without a valid action before the current observation is resent

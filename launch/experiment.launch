@@ -70,6 +70,7 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="steps" value="$(arg steps)"/>
     <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="activation" value="$(arg activation)"/>
     <arg name="batch" value="$(arg batch)"/>
     <arg name="num_seed_steps" value="$(arg num_seed_steps)"/>
     <arg name="eval_every" value="$(arg eval_every)"/>
@@ -86,6 +87,7 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="steps" value="$(arg steps)"/>
     <arg name="hidden" value="$(arg hidden)"/>
+    <arg name="activation" value="$(arg activation)"/>
     <arg name="batch" value="$(arg batch)"/>
     <arg name="num_seed_steps" value="$(arg num_seed_steps)"/>
     <arg name="eval_every" value="$(arg eval_every)"/>

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <sstream>
 
 #include "commands.h"
 #include "ntk_sac/nn/blas.h"
@@ -137,13 +138,22 @@ void add_train_commands(CLI::App& app) {
 
   auto* settings = app.add_subcommand(
       "settings", "The training settings: name, CLI option, default and help of each");
-  auto markdown = std::make_shared<bool>(false);
-  settings->add_flag("--markdown", *markdown, "as the markdown table of docs/settings.md");
-  settings->callback([markdown] {
-    if (*markdown) {
+  auto format = std::make_shared<std::string>("yaml");
+  settings
+      ->add_option("--format", *format,
+                   "yaml: config.yaml of the defaults; ros: agent_node's settings (task and "
+                   "action_repeat are the simulator's), as in config/agent.yaml; markdown: the "
+                   "table of docs/settings.md")
+      ->check(CLI::IsMember({"yaml", "ros", "markdown"}));
+  settings->callback([format] {
+    if (*format == "markdown") {
       std::cout << sac::settings_markdown();
-    } else {
-      std::cout << sac::to_yaml(sac::TrainConfig{});
+      return;
+    }
+    std::istringstream yaml(sac::to_yaml(sac::TrainConfig{}));
+    for (std::string line; std::getline(yaml, line);) {
+      const bool simulators = line.rfind("task:", 0) == 0 || line.rfind("action_repeat:", 0) == 0;
+      if (*format == "yaml" || !simulators) std::cout << line << "\n";
     }
   });
 }

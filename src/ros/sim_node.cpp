@@ -29,6 +29,7 @@ SimParams SimParams::from_ros(const ros::NodeHandle& pnh) {
   p.image_width = param(pnh, "image_width", p.image_width);
   p.image_height = param(pnh, "image_height", p.image_height);
   p.max_episodes = param(pnh, "max_episodes", p.max_episodes);
+  p.auto_reset = param(pnh, "auto_reset", p.auto_reset);
   p.shutdown_when_done = param(pnh, "shutdown_when_done", p.shutdown_when_done);
   p.wait_for_subscribers = param(pnh, "wait_for_subscribers", p.wait_for_subscribers);
   p.resend_period = param(pnh, "resend_period", p.resend_period);
@@ -252,7 +253,7 @@ void SimNode::step(const std::vector<float>& action) {
       }
       return;
     }
-    reset_episode(episode_ + 1, std::nullopt);
+    if (params_.auto_reset) reset_episode(episode_ + 1, std::nullopt);
   }
 }
 

@@ -73,7 +73,13 @@ void parse(const std::string& text, Int& v) {
   if (t.empty() || ec != std::errc() || end != t.data() + t.size())
     throw std::invalid_argument("'" + text + "' is not an integer in range");
 }
-void parse(const std::string& text, std::vector<int>& v) { v = nn::parse_widths(trimmed(text)); }
+// Also "[256, 256]": how a list given as text (e.g. `_hidden:=[256,256]`) arrives.
+void parse(const std::string& text, std::vector<int>& v) {
+  std::string t;
+  for (char c : text)
+    if (c != '[' && c != ']' && c != ' ') t += c;
+  v = nn::parse_widths(t);
+}
 void parse(const std::string& text, nn::ActivationKind& v) {
   v = nn::parse_activation(trimmed(text));
 }

@@ -25,6 +25,7 @@
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/critic.h"
+#include "std_srvs/Trigger.h"
 
 namespace fs = std::filesystem;
 using ntk_sac::test::Collector;
@@ -117,14 +118,20 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
   EXPECT_EQ(eval.total_steps, 1000u);  // evaluation steps are not training steps
   EXPECT_EQ(eval.episode, first.episode + 1);
 
-  // Save a checkpoint into a directory of our own.
+  // Checkpoints go into the run directory only.
+  std::string out;
+  ASSERT_TRUE(ros::param::get("~out", out));
+  ntk_sac::SaveCheckpoint elsewhere;
+  elsewhere.request.directory = dir + "/ckpt";
+  ASSERT_TRUE(ros::service::call("/rl/agent/save_checkpoint", elsewhere));
+  EXPECT_FALSE(elsewhere.response.success);
+  EXPECT_NE(elsewhere.response.message.find("run directory"), std::string::npos);
   ntk_sac::SaveCheckpoint save;
-  save.request.directory = dir + "/ckpt";
   ASSERT_TRUE(ros::service::call("/rl/agent/save_checkpoint", save));
   ASSERT_TRUE(save.response.success) << save.response.message;
-  EXPECT_EQ(save.response.directory, dir + "/ckpt");
-  const std::string critic_path = dir + "/ckpt/critic.safetensors";
-  const std::string agent_path = dir + "/ckpt/checkpoint.safetensors";
+  EXPECT_EQ(save.response.directory, out);
+  const std::string critic_path = out + "/critic.safetensors";
+  const std::string agent_path = out + "/checkpoint.safetensors";
   ASSERT_TRUE(fs::is_regular_file(critic_path));
   ASSERT_TRUE(fs::is_regular_file(agent_path));
   {
@@ -141,15 +148,13 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
     const ntk_sac::nn::SafeTensors st = ntk_sac::nn::load_safetensors(agent_path);
     EXPECT_NO_THROW(agent.load(st, true));
     EXPECT_EQ(st.metadata.at("task"), "cartpole_swingup");
-    EXPECT_GE(std::stoll(st.metadata.at("ros.step")), 1000);
+    EXPECT_GE(std::stoll(st.metadata.at("loop.step")), 1000);
+    EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_run");
   }
-  // With no directory, into out_dir.
-  std::string out_dir;
-  ASSERT_TRUE(ros::param::get("~out_dir", out_dir));
-  ntk_sac::SaveCheckpoint save2;
-  ASSERT_TRUE(ros::service::call("/rl/agent/save_checkpoint", save2));
-  EXPECT_TRUE(save2.response.success) << save2.response.message;
-  EXPECT_TRUE(fs::is_regular_file(fs::path(out_dir) / "checkpoint.safetensors"));
+  // The run directory is the one `ntk_sac train` writes.
+  for (const char* file : {"config.yaml", "eval.csv", "train.csv", "episodes.csv",
+                           "critic_init.safetensors", "actor.safetensors"})
+    EXPECT_TRUE(fs::is_regular_file(fs::path(out) / file)) << file;
 
   // Lockstep: every action answers an observation of the same (episode, step), once, in order,
   // and the simulator rejected none of them.
@@ -180,9 +185,9 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
     EXPECT_TRUE(a.action[0] >= -1.0f && a.action[0] <= 1.0f);
     if (key <= std::prev(seen.end())->first) {
       ASSERT_EQ(seen.count(key), 1u) << "no observation for action " << i;
-      // Step 0 of the first episode is resent while the agent waits for its critic; after that
-      // the agent answers every observation at once, so none is resent.
-      if (i > 0) {
+      // Step 0 is published by the agent's reset (and, for the first episode, at the start and
+      // while the agent waits for its critic); every later step once: none is resent.
+      if (a.step > 0) {
         EXPECT_EQ(seen[key], 1) << "observation resent for action " << i;
       }
     }
@@ -193,6 +198,67 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
   for (std::size_t i = 0; i < n_actions; ++i) per_episode[actions.at(i).episode] += 1;
   EXPECT_EQ(per_episode[first.episode], 1000);
   EXPECT_EQ(per_episode[eval.episode], 1000);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+ntk_sac::sac::DoubleQCritic critic_of(const std::string& path) {
+  return ntk_sac::sac::load_critic(path);
+}
+
+// An agent of our own on the second simulator, from the critic_init parameter.
+std::vector<std::string> rl2_agent(const std::string& out, const std::string& critic_init) {
+  return {ntk_sac::test::sibling("agent_node").string(),
+          "__name:=agent",
+          "__ns:=/rl2",
+          "_hidden:=[32,32]",
+          "_batch_size:=32",
+          "_num_seed_steps:=100",
+          "_steps:=300",
+          "_eval_episodes:=0",
+          "_autostart:=false",
+          "_critic_init:=" + critic_init,
+          "_out:=" + out};
+}
+
+TEST(AgentNode, CriticInitParameterAndStartService) {
+  char tmpl[] = "/tmp/ntk_sac_rostest_agent_init_XXXXXX";
+  ASSERT_NE(mkdtemp(tmpl), nullptr);
+  const std::string dir = tmpl;
+  const std::string init = write_critic(dir + "/init.safetensors", {32, 32});
+  ros::NodeHandle nh("/rl2");
+  Collector<ntk_sac::Action> actions(nh, "action", 100000);
+  const pid_t agent = ntk_sac::test::spawn(rl2_agent(dir + "/run", init));
+  ASSERT_TRUE(ros::service::waitForService("/rl2/agent/start", ros::Duration(20)));
+  ros::WallDuration(0.5).sleep();
+  EXPECT_EQ(actions.size(), 0u) << "autostart false: no action before ~start";
+  // The run starts from the given critic, before any update.
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(20);
+  while (!fs::exists(dir + "/run/critic_init.safetensors") && ros::WallTime::now() < end)
+    ros::WallDuration(0.05).sleep();
+  const auto started_from = critic_of(dir + "/run/critic_init.safetensors");
+  EXPECT_EQ(ntk_sac::nn::VectorF(started_from.parameters()),
+            ntk_sac::nn::VectorF(critic_of(init).parameters()));
+  std_srvs::Trigger start;
+  ASSERT_TRUE(ros::service::call("/rl2/agent/start", start));
+  EXPECT_TRUE(start.response.success);
+  EXPECT_EQ(ntk_sac::test::wait_exit(agent, 60.0), 0);  // 300 steps, then shutdown_when_done
+  EXPECT_EQ(actions.size(), 300u);
+  const auto st = ntk_sac::nn::load_safetensors(dir + "/run/checkpoint.safetensors");
+  EXPECT_EQ(st.meta("loop.done"), "1");
+  EXPECT_EQ(st.meta("loop.step"), "300");
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+TEST(AgentNode, ACriticOfTheWrongArchitectureEndsTheNodeWithAnError) {
+  char tmpl[] = "/tmp/ntk_sac_rostest_agent_wrong_XXXXXX";
+  ASSERT_NE(mkdtemp(tmpl), nullptr);
+  const std::string dir = tmpl;
+  const std::string wide = write_critic(dir + "/wide.safetensors", {64, 64});
+  const pid_t agent = ntk_sac::test::spawn(rl2_agent(dir + "/run", wide));
+  EXPECT_EQ(ntk_sac::test::wait_exit(agent, 30.0), 1);
+  EXPECT_FALSE(fs::exists(dir + "/run/checkpoint.safetensors"));
   std::error_code ec;
   fs::remove_all(dir, ec);
 }

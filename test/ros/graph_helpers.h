@@ -1,16 +1,21 @@
 // Helpers for the rostests: collect messages of a topic from an AsyncSpinner and wait for them,
-// and the tests' common main.
+// start and wait for node processes, and the tests' common main.
 #pragma once
 
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <filesystem>
 #include <functional>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace ntk_sac::test {
 
@@ -71,6 +76,39 @@ class Collector {
   std::condition_variable cv_;
   std::deque<M> messages_;
 };
+
+/// The built programs live next to the test executables (devel/lib/ntk_sac).
+inline std::filesystem::path sibling(const std::string& name) {
+  return std::filesystem::read_symlink("/proc/self/exe").parent_path() / name;
+}
+
+/// Starts `args[0]` with `args` (a node: ROS remappings and _param:=value work as on a shell).
+inline pid_t spawn(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+/// The exit code of `pid` (128 + signal if killed), or -1 after `timeout` seconds (it is killed).
+inline int wait_exit(pid_t pid, double timeout) {
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (ros::WallTime::now() > end) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    ros::WallDuration(0.05).sleep();
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
 
 /// Waits (wall time) until `pub` has at least `n` subscribers.
 inline bool wait_subscribers(const ros::Publisher& pub, std::size_t n = 1, double timeout = 10.0) {

@@ -43,7 +43,8 @@ struct SimParams {
   bool render = false;  ///< render every step even without subscribers
   int image_width = 84;
   int image_height = 84;
-  int max_episodes = 0;  ///< 0: unlimited; otherwise stop after that many episodes
+  int max_episodes = 0;    ///< 0: unlimited; otherwise stop after that many episodes
+  bool auto_reset = true;  ///< false: after an episode, wait for a `reset` call (agent_node's way)
   bool shutdown_when_done = true;
   int wait_for_subscribers = 0;  ///< transition subscribers required before the first observation
   double resend_period = 1.0;  ///< wall seconds without an action before the observation is resent

@@ -1,0 +1,144 @@
+// rostest: agent_node (through sim_node's topics, in lockstep) and `ntk_sac train` (in process)
+// with the same settings write the same eval.csv, train.csv and episodes.csv; so does an
+// agent_node interrupted by SIGINT and started again on its run directory.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "graph_helpers.h"
+#include "ntk_sac/TrainStats.h"
+#include "ntk_sac/nn/safetensors.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+using ntk_sac::test::sibling;
+using ntk_sac::test::spawn;
+using ntk_sac::test::wait_exit;
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// episodes.csv without its wall-clock column.
+std::string without_wall_time(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+bool finished(const fs::path& run) {
+  if (!fs::exists(run / "checkpoint.safetensors")) return false;
+  try {
+    return ntk_sac::nn::load_safetensors((run / "checkpoint.safetensors").string())
+               .meta("loop.done") == "1";
+  } catch (const std::exception&) {
+    return false;  // being replaced right now
+  }
+}
+
+// The settings file's "key: value" lines, values without blanks and brackets.
+std::vector<std::pair<std::string, std::string>> settings_of(const std::string& path) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::ifstream yaml(path);
+  for (std::string line; std::getline(yaml, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto colon = line.find(':');
+    std::string value = line.substr(colon + 1);
+    value.erase(std::remove_if(value.begin(), value.end(),
+                               [](char c) { return c == ' ' || c == '[' || c == ']'; }),
+                value.end());
+    out.emplace_back(line.substr(0, colon), value);
+  }
+  return out;
+}
+
+// The tool's run of the same settings (the file's keys as options).
+fs::path cli_run(const fs::path& run_dir, const std::string& settings) {
+  const fs::path out = run_dir / "cli";
+  std::string command =
+      sibling("ntk_sac").string() + " train --task cartpole_balance --out " + out.string();
+  for (auto [key, value] : settings_of(settings)) {
+    std::replace(key.begin(), key.end(), '_', '-');
+    command += " --" + key + " " + value;
+  }
+  EXPECT_EQ(std::system((command + " > " + (run_dir / "cli.log").string()).c_str()), 0) << command;
+  return out;
+}
+
+void expect_same_run(const fs::path& a, const fs::path& b) {
+  for (const char* csv : {"eval.csv", "train.csv"}) {
+    const std::string text = read(a / csv);
+    EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << (a / csv);
+    EXPECT_EQ(text, read(b / csv)) << a << " and " << b << ": " << csv;
+  }
+  EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
+            without_wall_time(read(b / "episodes.csv")));
+  EXPECT_EQ(read(a / "critic.safetensors"), read(b / "critic.safetensors"));
+}
+
+class AgentVsCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string run_dir;
+    ASSERT_TRUE(ros::param::get("~run_dir", run_dir));
+    run_dir_ = run_dir;
+    ASSERT_TRUE(ros::param::get("~settings", settings_));
+  }
+  fs::path run_dir_;
+  std::string settings_;
+};
+
+TEST_F(AgentVsCli, AgentNodeWritesTheToolsRun) {
+  const fs::path straight = run_dir_ / "straight";
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(120);
+  while (!finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
+  ASSERT_TRUE(finished(straight)) << "agent_node did not finish its run in " << straight;
+  fs::remove_all(run_dir_ / "cli");
+  expect_same_run(cli_run(run_dir_, settings_), straight);
+}
+
+TEST_F(AgentVsCli, InterruptedAndResumedAgentNodeWritesTheSameRun) {
+  const fs::path out = run_dir_ / "resumed";
+  fs::remove_all(out);
+  std::vector<std::string> args{sibling("agent_node").string(), "__name:=agent", "__ns:=/resume",
+                                "_out:=" + out.string()};
+  // The settings file's values as private parameters of the spawned node.
+  for (const auto& [key, value] : settings_of(settings_))
+    args.push_back("_" + key + ":=" + (key == "hidden" ? "[" + value + "]" : value));
+  ros::NodeHandle nh("/resume");
+  ntk_sac::test::Collector<ntk_sac::TrainStats> stats(nh, "train_stats");
+  const pid_t first = spawn(args);
+  ASSERT_GE(stats.wait_for([](const ntk_sac::TrainStats& s) { return s.step >= 1300; }, 60.0), 0);
+  kill(first, SIGINT);  // wherever it is: mid-episode, between steps
+  EXPECT_EQ(wait_exit(first, 30.0), 0);
+  ASSERT_TRUE(fs::exists(out / "checkpoint.safetensors"));
+  const auto checkpoint = ntk_sac::nn::load_safetensors((out / "checkpoint.safetensors").string());
+  EXPECT_EQ(checkpoint.meta("loop.done"), "0");
+  EXPECT_GE(std::stoll(checkpoint.meta("loop.step")), 1300);
+
+  const pid_t second = spawn(args);
+  EXPECT_EQ(wait_exit(second, 120.0), 0);  // shutdown_when_done
+  ASSERT_TRUE(finished(out));
+  if (!fs::exists(run_dir_ / "cli" / "checkpoint.safetensors")) cli_run(run_dir_, settings_);
+  expect_same_run(run_dir_ / "cli", out);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return ntk_sac::test::run_graph_tests(argc, argv, "agent_vs_cli_test", 2);
+}
