@@ -101,7 +101,7 @@ std::string differences(const TrainConfig& saved, const TrainConfig& given) {
   return out;
 }
 
-void append_row(std::ofstream& csv, const std::string& row) {
+void append_row(std::ofstream& csv, const char* row) {
   if (!csv.is_open()) return;
   csv << row << "\n" << std::flush;
   if (!csv) throw std::runtime_error("cannot append to a CSV file of the run directory");
@@ -418,7 +418,7 @@ TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
       EvalRecord eval{eval_step_, eval_returns_};
       std::string line = std::to_string(eval_step_) + "," + format_row({eval.mean()}, "%.4f");
       for (double r : eval_returns_) line += "," + format_row({r}, "%.4f");
-      append_row(eval_csv_, line);
+      append_row(eval_csv_, line.c_str());
       ++rows_eval_;
       last_eval_step_ = eval_step_;
       last_eval_ = eval;

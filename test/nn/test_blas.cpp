@@ -62,6 +62,16 @@ TEST_P(Gemm, SmallProducts) {
   all_transposes<double>(37, 29, 53);
 }
 
+// k = 1 (a one-output layer's input gradient) takes the outer-product path, also with beta = 0
+// over a C holding NaN, which must not leak into the result.
+TEST_P(Gemm, OuterProducts) {
+  all_transposes<float>(37, 29, 1);
+  all_transposes<double>(64, 256, 1);
+  std::vector<float> a{1, 2}, b{3, 4, 5}, c(6, std::nanf(""));
+  gemm<float>(false, false, 2, 3, 1, 2.f, a.data(), 1, b.data(), 3, 0.f, c.data(), 3);
+  EXPECT_EQ(c, (std::vector<float>{6, 8, 10, 12, 16, 20}));
+}
+
 // 301 x 283 x 257 is above the size at which two threads split the product; tall and wide
 // shapes split by rows and by columns respectively.
 TEST_P(Gemm, LargeProductsSplitByRowsOrColumns) {
