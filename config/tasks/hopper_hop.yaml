@@ -1,5 +1,5 @@
 # Pretraining preset for hopper_hop: `ntk_sac pretrain --task hopper_hop` and the ROS pretraining
-# node (fields a request leaves at zero). Source: paper Table A.1, row Hopper-hop (mu, a, b, lambda).
+# node (fields a request does not give). Source: paper Table A.1, row Hopper-hop (mu, a, b, lambda).
 # Every key is optional; command-line flags and request fields override it.
 pretrain:
   # smoothing of the zeroth-order surrogate, Q(theta + mu U) - Q(theta) (Eq. 12)

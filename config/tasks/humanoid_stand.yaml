@@ -1,5 +1,5 @@
 # Pretraining preset for humanoid_stand: `ntk_sac pretrain --task humanoid_stand` and the ROS pretraining
-# node (fields a request leaves at zero). Source: not in Table A.1: section 4.1's general choice mu = 1e-4, a = b = 1, with Table A.1's lambda.
+# node (fields a request does not give). Source: not in Table A.1: section 4.1's general choice mu = 1e-4, a = b = 1, with Table A.1's lambda.
 # Every key is optional; command-line flags and request fields override it.
 pretrain:
   # smoothing of the zeroth-order surrogate, Q(theta + mu U) - Q(theta) (Eq. 12)

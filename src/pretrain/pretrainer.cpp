@@ -110,6 +110,28 @@ bool apply_task_preset(const std::string& task, PretrainConfig& config,
   return true;
 }
 
+bool resolve_hyperparameters(const std::string& task, const ExplicitHyperparameters& given,
+                             PretrainConfig& config, bool use_preset,
+                             const std::string& config_dir) {
+  const PretrainConfig defaults;
+  config.a = defaults.a;
+  config.b = defaults.b;
+  config.mu = defaults.mu;
+  config.lr = defaults.lr;
+  config.epochs = defaults.epochs;
+  config.batch = defaults.batch;
+  config.num_u = defaults.num_u;
+  const bool preset = use_preset && apply_task_preset(task, config, config_dir);
+  config.a = given.a.value_or(config.a);
+  config.b = given.b.value_or(config.b);
+  config.mu = given.mu.value_or(config.mu);
+  config.lr = given.lr.value_or(config.lr);
+  config.epochs = given.epochs.value_or(config.epochs);
+  config.batch = given.batch.value_or(config.batch);
+  config.num_u = given.num_u.value_or(config.num_u);
+  return preset;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -123,31 +145,30 @@ nn::MatrixD saved_head_kernel(const CriticSpec& spec, const nn::Network<T>& head
   return ntk(net, probe);
 }
 
-template <typename T>
-PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<double>& init,
-                   const ProgressCallback& progress, const std::atomic<bool>* cancel) {
-  const auto start = Clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  PretrainResult result;
-  result.pairs = ex.num_pairs();
+// What a stopped run's checkpoint holds, for its message.
+std::string kept(const PretrainConfig& cfg, int epoch) {
+  if (cfg.out_path.empty()) return "nothing saved";
+  return cfg.out_path + " keeps epoch " + std::to_string(epoch - 1) + ", the last finite one";
+}
 
-  DoubleCritic<T> critic;
-  critic.spec = init.spec;
-  critic.metadata = init.metadata;
-  for (int h = 0; h < 2; ++h) {
-    critic.q[std::size_t(h)] = nn::make_mlp<T>(init.spec.mlp());
-    critic.q[std::size_t(h)].copy_parameters_from(init.q[std::size_t(h)]);
-  }
-  for (const auto& kv : cfg.metadata) critic.metadata[kv.first] = kv.second;
-  auto& meta = critic.metadata;
-  meta["task"] = ex.task;
-  meta["pretrain.objective"] = to_string(cfg.objective);
+std::string diverged_message(int head, int epoch, const std::string& where,
+                             const PretrainConfig& cfg) {
+  return "Q" + std::to_string(head + 1) + " diverged " + where + "; " + kept(cfg, epoch) +
+         ". Try a smaller lr or mu.";
+}
+
+// The pretraining record written into the checkpoint's metadata.
+void record_config(const Experience& ex, const PretrainConfig& cfg,
+                   std::map<std::string, std::string>& meta) {
+  for (const auto& kv : cfg.metadata) meta[kv.first] = kv.second;
   auto num = [](double v) {
     std::ostringstream s;
     s.precision(17);
     s << v;
     return s.str();
   };
+  meta["task"] = ex.task;
+  meta["pretrain.objective"] = to_string(cfg.objective);
   meta["pretrain.a"] = num(cfg.a);
   meta["pretrain.b"] = num(cfg.b);
   meta["pretrain.mu"] = num(cfg.mu);
@@ -159,156 +180,215 @@ PretrainResult run(const Experience& ex, PretrainConfig cfg, const DoubleCritic<
   meta["pretrain.precision"] = cfg.use_double() ? "double" : "float";
   meta["pretrain.pairs"] = std::to_string(ex.num_pairs());
   if (!cfg.init_path.empty()) meta["pretrain.init"] = cfg.init_path;
-
-  auto save = [&](int epoch) {
-    if (cfg.out_path.empty()) return;
-    meta["pretrain.epochs_done"] = std::to_string(epoch);
-    save_critic(cfg.out_path, critic);
-    result.checkpoint = cfg.out_path;
-  };
-
-  const auto probe_idx = probe_indices(ex, cfg.probe_n, cfg.probe_seed);
-  const nn::MatrixD probe = gather_rows<double>(ex.state_action, probe_idx);
-  auto measure = [&](EpochProgress& p, std::array<NtkMetrics, 2>& full,
-                     std::array<nn::MatrixD, 2>& kernels) {
-    for (int h = 0; h < 2; ++h) {
-      kernels[std::size_t(h)] = saved_head_kernel(critic.spec, critic.q[std::size_t(h)], probe);
-      full[std::size_t(h)] = ntk_metrics(kernels[std::size_t(h)]);
-      p.heads[std::size_t(h)].mean_diagonal = full[std::size_t(h)].mean_diagonal;
-      p.heads[std::size_t(h)].mean_abs_off_diagonal = full[std::size_t(h)].mean_abs_off_diagonal;
-    }
-  };
-
-  EpochProgress p0;
-  p0.epochs = cfg.epochs;
-  measure(p0, result.before, result.kernel_before);
-  result.after = result.before;
-  result.kernel_after = result.kernel_before;
-  p0.seconds = elapsed();
-  result.history.push_back(p0);
-  save(0);
-  if (progress) progress(p0);
-
-  // Per-head state: own minibatch order, own U draws (the paper pretrains them independently).
-  const int in = critic.spec.obs_dim + critic.spec.action_dim;
-  const auto p_count = Eigen::Index(critic.q[0].num_parameters());
-  std::array<std::mt19937_64, 2> order_rng{std::mt19937_64(cfg.seed * 2 + 11),
-                                           std::mt19937_64(cfg.seed * 2 + 12)};
-  std::array<GaussianSource, 2> gauss{GaussianSource(cfg.seed * 2 + 21),
-                                      GaussianSource(cfg.seed * 2 + 22)};
-  std::vector<SurrogateObjective<T>> surrogate;
-  std::vector<ExactObjective> exact;
-  surrogate.reserve(2);
-  exact.reserve(2);
-  for (int h = 0; h < 2; ++h) {
-    if (cfg.objective == Objective::kSurrogate)
-      surrogate.emplace_back(critic.q[std::size_t(h)]);
-    else if constexpr (std::is_same_v<T, double>)
-      exact.emplace_back(critic.q[std::size_t(h)]);
-  }
-  std::vector<std::int64_t> order(std::size_t(ex.num_pairs()));
-  nn::Vector<T> u(p_count), grad(p_count), step(p_count), next(p_count);
-  nn::Matrix<T> x2;
-  ObjectiveCoefficients coef{cfg.a, cfg.b, cfg.mu};
-  const std::int64_t npairs = ex.num_pairs();
-
-  for (int epoch = 1; epoch <= cfg.epochs; ++epoch) {
-    EpochProgress prog;
-    prog.epoch = epoch;
-    prog.epochs = cfg.epochs;
-    for (int h = 0; h < 2; ++h) {
-      auto& net = critic.q[std::size_t(h)];
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), order_rng[std::size_t(h)]);
-      double j_sum = 0;
-      std::int64_t steps = 0;
-      for (std::int64_t first = 0; first < npairs; first += cfg.batch, ++steps) {
-        const std::int64_t bsz = std::min<std::int64_t>(cfg.batch, npairs - first);
-        x2.resize(2 * bsz, in);
-        for (std::int64_t i = 0; i < bsz; ++i) {
-          const auto& pr = ex.pairs[std::size_t(order[std::size_t(first + i)])];
-          x2.row(i) = ex.state_action.row(pr.first).template cast<T>();
-          x2.row(bsz + i) = ex.state_action.row(pr.second).template cast<T>();
-        }
-        double j = 0;
-        step.setZero();
-        for (int k = 0; k < cfg.num_u; ++k) {
-          if (cfg.objective == Objective::kSurrogate) {
-            gauss[std::size_t(h)].fill(u);
-            j += surrogate[std::size_t(h)].evaluate(net, x2, u, coef, grad);
-          } else if constexpr (std::is_same_v<T, double>) {
-            j += exact[std::size_t(h)].evaluate(net, x2, coef, grad);
-          }
-          step += grad;
-          if (cfg.objective == Objective::kExact) break;  // deterministic: one evaluation
-        }
-        const int draws = cfg.objective == Objective::kExact ? 1 : cfg.num_u;
-        j /= draws;
-        next = net.parameters() + T(cfg.lr / draws) * step;  // gradient ascent
-        const char* what = !std::isfinite(j)   ? "objective"
-                           : !step.allFinite() ? "gradient"
-                           : !next.allFinite() ? "parameters"
-                                               : nullptr;
-        if (what) {
-          result.status = PretrainResult::Status::kDiverged;
-          result.message =
-              "Q" + std::to_string(h + 1) + " diverged at epoch " + std::to_string(epoch) +
-              ", step " + std::to_string(steps + 1) + " (non-finite " + what + "); " +
-              (cfg.out_path.empty() ? std::string("nothing saved")
-                                    : cfg.out_path + " keeps epoch " + std::to_string(epoch - 1) +
-                                          ", the last finite one") +
-              ". Try a smaller lr or mu.";
-          result.seconds = elapsed();
-          result.config = cfg;
-          return result;
-        }
-        net.parameters() = next;
-        j_sum += j;
-        ++result.steps;
-        if (cancel && cancel->load()) {
-          result.status = PretrainResult::Status::kCancelled;
-          result.message = "cancelled during epoch " + std::to_string(epoch) +
-                           (cfg.out_path.empty() ? std::string()
-                                                 : "; " + cfg.out_path + " keeps epoch " +
-                                                       std::to_string(epoch - 1));
-          result.seconds = elapsed();
-          result.config = cfg;
-          return result;
-        }
-      }
-      prog.heads[std::size_t(h)].j = steps ? j_sum / double(steps) : 0;
-    }
-    prog.steps = result.steps / 2;
-    std::array<NtkMetrics, 2> metrics;
-    std::array<nn::MatrixD, 2> kernels;
-    measure(prog, metrics, kernels);
-    for (int h = 0; h < 2; ++h) {
-      const auto& m = metrics[std::size_t(h)];
-      if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
-      // Finite parameters whose NTK overflows: diverged just the same.
-      result.status = PretrainResult::Status::kDiverged;
-      result.message =
-          "Q" + std::to_string(h + 1) + " diverged in epoch " + std::to_string(epoch) +
-          " (non-finite NTK on the probe); " +
-          (cfg.out_path.empty() ? std::string("nothing saved")
-                                : cfg.out_path + " keeps epoch " + std::to_string(epoch - 1) +
-                                      ", the last finite one") +
-          ". Try a smaller lr or mu.";
-      result.seconds = elapsed();
-      result.config = cfg;
-      return result;
-    }
-    result.after = metrics;
-    result.kernel_after = std::move(kernels);
-    prog.seconds = elapsed();
-    result.history.push_back(prog);
-    save(epoch);
-    if (progress) progress(prog);
-  }
-  result.seconds = elapsed();
-  result.config = cfg;
-  return result;
 }
+
+// One pretraining run in precision T: both heads, epoch by epoch, with the NTK measured on the
+// probe batch after each epoch.
+template <typename T>
+class Run {
+ public:
+  Run(const Experience& ex, const PretrainConfig& cfg, const DoubleCritic<double>& init,
+      const ProgressCallback& progress, const std::atomic<bool>* cancel)
+      : ex_(ex),
+        cfg_(cfg),
+        progress_(progress),
+        cancel_(cancel),
+        probe_(
+            gather_rows<double>(ex.state_action, probe_indices(ex, cfg.probe_n, cfg.probe_seed))),
+        // Per head: own minibatch order, own U draws (the paper pretrains them independently).
+        order_rng_{std::mt19937_64(cfg.seed * 2 + 11), std::mt19937_64(cfg.seed * 2 + 12)},
+        gauss_{GaussianSource(cfg.seed * 2 + 21), GaussianSource(cfg.seed * 2 + 22)} {
+    critic_.spec = init.spec;
+    critic_.metadata = init.metadata;
+    for (std::size_t h = 0; h < 2; ++h) {
+      critic_.q[h] = nn::make_mlp<T>(init.spec.mlp());
+      critic_.q[h].copy_parameters_from(init.q[h]);
+    }
+    record_config(ex, cfg, critic_.metadata);
+    surrogate_.reserve(2);
+    exact_.reserve(2);
+    for (std::size_t h = 0; h < 2; ++h) {
+      if (cfg.objective == Objective::kSurrogate)
+        surrogate_.emplace_back(critic_.q[h]);
+      else if constexpr (std::is_same_v<T, double>)
+        exact_.emplace_back(critic_.q[h]);
+    }
+    const auto p_count = Eigen::Index(critic_.q[0].num_parameters());
+    u_.resize(p_count);
+    grad_.resize(p_count);
+    step_.resize(p_count);
+    next_.resize(p_count);
+    order_.resize(std::size_t(ex.num_pairs()));
+    result_.pairs = ex.num_pairs();
+  }
+
+  PretrainResult run() {
+    EpochProgress p0;
+    p0.epochs = cfg_.epochs;
+    measure(p0, result_.before, result_.kernel_before);
+    result_.after = result_.before;
+    result_.kernel_after = result_.kernel_before;
+    end_epoch(p0);
+    for (int epoch = 1; epoch <= cfg_.epochs; ++epoch) {
+      EpochProgress prog;
+      prog.epoch = epoch;
+      prog.epochs = cfg_.epochs;
+      for (int h = 0; h < 2; ++h) {
+        if (!train_head(h, epoch, prog.heads[std::size_t(h)])) return finish();
+      }
+      prog.steps = result_.steps_per_head;
+      std::array<NtkMetrics, 2> metrics;
+      std::array<nn::MatrixD, 2> kernels;
+      measure(prog, metrics, kernels);
+      for (int h = 0; h < 2; ++h) {
+        const auto& m = metrics[std::size_t(h)];
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
+        // Finite parameters whose NTK overflows: diverged just the same.
+        return stop(
+            PretrainResult::Status::kDiverged,
+            diverged_message(h, epoch,
+                             "in epoch " + std::to_string(epoch) + " (non-finite NTK on the probe)",
+                             cfg_));
+      }
+      result_.after = metrics;
+      result_.kernel_after = std::move(kernels);
+      end_epoch(prog);
+    }
+    return finish();
+  }
+
+ private:
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // The NTK of both heads on the probe batch, into p's head statistics.
+  void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
+               std::array<nn::MatrixD, 2>& kernels) const {
+    for (std::size_t h = 0; h < 2; ++h) {
+      kernels[h] = saved_head_kernel(critic_.spec, critic_.q[h], probe_);
+      full[h] = ntk_metrics(kernels[h]);
+      p.heads[h].mean_diagonal = full[h].mean_diagonal;
+      p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
+    }
+  }
+
+  // Records, saves and reports a finished epoch (0: the initial critic).
+  void end_epoch(EpochProgress& p) {
+    p.seconds = elapsed();
+    result_.history.push_back(p);
+    if (!cfg_.out_path.empty()) {
+      critic_.metadata["pretrain.epochs_done"] = std::to_string(p.epoch);
+      save_critic(cfg_.out_path, critic_);
+      result_.checkpoint = cfg_.out_path;
+    }
+    if (progress_) progress_(p);
+  }
+
+  // One epoch of SGD ascent on head h; false if the run has to stop (divergence, cancel).
+  bool train_head(int h, int epoch, HeadStats& stats) {
+    auto& net = critic_.q[std::size_t(h)];
+    std::iota(order_.begin(), order_.end(), 0);
+    std::shuffle(order_.begin(), order_.end(), order_rng_[std::size_t(h)]);
+    const std::int64_t npairs = ex_.num_pairs();
+    double j_sum = 0;
+    std::int64_t steps = 0;
+    for (std::int64_t first = 0; first < npairs; first += cfg_.batch, ++steps) {
+      gather_batch(first, std::min<std::int64_t>(cfg_.batch, npairs - first));
+      const double j = ascent_direction(h);
+      const int draws = cfg_.objective == Objective::kExact ? 1 : cfg_.num_u;
+      next_ = net.parameters() + T(cfg_.lr / draws) * step_;  // gradient ascent
+      const char* what = !std::isfinite(j)    ? "objective"
+                         : !step_.allFinite() ? "gradient"
+                         : !next_.allFinite() ? "parameters"
+                                              : nullptr;
+      if (what) {
+        stop(PretrainResult::Status::kDiverged,
+             diverged_message(h, epoch,
+                              "at epoch " + std::to_string(epoch) + ", step " +
+                                  std::to_string(steps + 1) + " (non-finite " + what + ")",
+                              cfg_));
+        return false;
+      }
+      net.parameters() = next_;
+      j_sum += j;
+      ++total_steps_;
+      if (cancel_ && cancel_->load()) {
+        stop(PretrainResult::Status::kCancelled,
+             "cancelled during epoch " + std::to_string(epoch) +
+                 (cfg_.out_path.empty()
+                      ? std::string()
+                      : "; " + cfg_.out_path + " keeps epoch " + std::to_string(epoch - 1)));
+        return false;
+      }
+    }
+    stats.j = steps ? j_sum / double(steps) : 0;
+    if (h == 1) result_.steps_per_head += steps;
+    return true;
+  }
+
+  // x2 = [x; x'] of the pairs order_[first, first + size).
+  void gather_batch(std::int64_t first, std::int64_t size) {
+    const int in = critic_.spec.obs_dim + critic_.spec.action_dim;
+    x2_.resize(2 * size, in);
+    for (std::int64_t i = 0; i < size; ++i) {
+      const auto& pr = ex_.pairs[std::size_t(order_[std::size_t(first + i)])];
+      x2_.row(i) = ex_.state_action.row(pr.first).template cast<T>();
+      x2_.row(size + i) = ex_.state_action.row(pr.second).template cast<T>();
+    }
+  }
+
+  // Sums the objective's gradient over num_u draws of U (one exact evaluation) into step_;
+  // returns the mean objective.
+  double ascent_direction(int h) {
+    auto& net = critic_.q[std::size_t(h)];
+    const ObjectiveCoefficients coef{cfg_.a, cfg_.b, cfg_.mu};
+    step_.setZero();
+    if (cfg_.objective == Objective::kExact) {
+      double j = 0;
+      if constexpr (std::is_same_v<T, double>) {
+        j = exact_[std::size_t(h)].evaluate(net, x2_, coef, grad_);
+        step_ += grad_;
+      }
+      return j;
+    }
+    double j = 0;
+    for (int k = 0; k < cfg_.num_u; ++k) {
+      gauss_[std::size_t(h)].fill(u_);
+      j += surrogate_[std::size_t(h)].evaluate(net, x2_, u_, coef, grad_);
+      step_ += grad_;
+    }
+    return j / cfg_.num_u;
+  }
+
+  PretrainResult stop(PretrainResult::Status status, std::string message) {
+    result_.status = status;
+    result_.message = std::move(message);
+    return finish();
+  }
+
+  PretrainResult finish() {
+    result_.seconds = elapsed();
+    result_.steps = total_steps_;
+    result_.config = cfg_;
+    return result_;
+  }
+
+  const Clock::time_point start_ = Clock::now();
+  const Experience& ex_;
+  const PretrainConfig& cfg_;
+  const ProgressCallback& progress_;
+  const std::atomic<bool>* cancel_;
+  const nn::MatrixD probe_;
+  DoubleCritic<T> critic_;
+  std::array<std::mt19937_64, 2> order_rng_;
+  std::array<GaussianSource, 2> gauss_;
+  std::vector<SurrogateObjective<T>> surrogate_;
+  std::vector<ExactObjective> exact_;
+  std::vector<std::int64_t> order_;
+  nn::Vector<T> u_, grad_, step_, next_;
+  nn::Matrix<T> x2_;
+  std::int64_t total_steps_ = 0;
+  PretrainResult result_;
+};
 
 }  // namespace
 
@@ -350,8 +430,8 @@ PretrainResult pretrain(const Experience& experience, const PretrainConfig& conf
     if (!dir.empty() && !std::filesystem::is_directory(dir))
       throw nn::CheckpointError(cfg.out_path + ": directory " + dir.string() + " does not exist");
   }
-  return cfg.use_double() ? run<double>(experience, cfg, init, progress, cancel)
-                          : run<float>(experience, cfg, init, progress, cancel);
+  return cfg.use_double() ? Run<double>(experience, cfg, init, progress, cancel).run()
+                          : Run<float>(experience, cfg, init, progress, cancel).run();
 }
 
 nlohmann::json to_json(const NtkMetrics& m) {
@@ -405,6 +485,7 @@ nlohmann::json to_json(const PretrainResult& r) {
           {"config", to_json(r.config)},
           {"pairs", r.pairs},
           {"steps", r.steps},
+          {"steps_per_head", r.steps_per_head},
           {"seconds", r.seconds},
           {"checkpoint", r.checkpoint},
           {"before", {to_json(r.before[0]), to_json(r.before[1])}},

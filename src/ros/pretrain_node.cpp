@@ -1,5 +1,6 @@
 #include "ntk_sac/ros/pretrain_node.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -34,6 +35,25 @@ ntk_sac::NtkMetrics to_msg(const pretrain::NtkMetrics& m) {
   msg.condition_fraction = m.condition7_fraction;
   msg.effective_rank = m.effective_rank;
   return msg;
+}
+
+const char* const kGivenFields[] = {"a", "b", "mu", "lr", "epochs", "batch", "num_u"};
+
+// A numeric field is explicit when it is non-zero or named in `given` (so 0 can be asked for).
+pretrain::ExplicitHyperparameters explicit_hyperparameters(
+    const ntk_sac::PretrainCritic::Request& req) {
+  auto named = [&](const char* field) {
+    return std::find(req.given.begin(), req.given.end(), field) != req.given.end();
+  };
+  pretrain::ExplicitHyperparameters e;
+  if (req.a != 0 || named("a")) e.a = req.a;
+  if (req.b != 0 || named("b")) e.b = req.b;
+  if (req.mu != 0 || named("mu")) e.mu = req.mu;
+  if (req.lr != 0 || named("lr")) e.lr = req.lr;
+  if (req.epochs != 0 || named("epochs")) e.epochs = static_cast<int>(req.epochs);
+  if (req.batch != 0 || named("batch")) e.batch = static_cast<int>(req.batch);
+  if (req.num_u != 0 || named("num_u")) e.num_u = static_cast<int>(req.num_u);
+  return e;
 }
 
 }  // namespace
@@ -114,8 +134,11 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
                                   pretrain::Experience& experience, std::string& heatmap,
                                   std::vector<std::string>& warnings) {
   for (double v : {req.a, req.b, req.mu, req.lr}) {
-    if (!std::isfinite(v) || v < 0)
-      return "a, b, mu and lr must be finite and >= 0 (0: the preset's value)";
+    if (!std::isfinite(v) || v < 0) return "a, b, mu and lr must be finite and >= 0";
+  }
+  for (const std::string& name : req.given) {
+    if (std::find(std::begin(kGivenFields), std::end(kGivenFields), name) == std::end(kGivenFields))
+      return "given names " + name + ", not one of a, b, mu, lr, epochs, batch, num_u";
   }
   for (std::uint32_t h : req.hidden) {
     if (h == 0 || h > 65536) return "hidden widths must be in 1..65536";
@@ -160,18 +183,16 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   if (!req.task.empty() && req.task != experience.task) {
     return "the experience is of task " + experience.task + ", not " + req.task;
   }
-  // Preset, then the request's non-zero fields, then the node's architecture defaults.
+  // Explicit values over the task preset over the defaults (pretrain::resolve_hyperparameters).
   config = pretrain::PretrainConfig();
   config.task = experience.task;
-  pretrain::apply_task_preset(req.task.empty() ? experience.task : req.task, config,
-                              params_.config_dir);
-  if (req.a > 0) config.a = req.a;
-  if (req.b > 0) config.b = req.b;
-  if (req.mu > 0) config.mu = req.mu;
-  if (req.lr > 0) config.lr = req.lr;
-  if (req.epochs > 0) config.epochs = static_cast<int>(req.epochs);
-  if (req.batch > 0) config.batch = static_cast<int>(req.batch);
-  if (req.num_u > 0) config.num_u = static_cast<int>(req.num_u);
+  try {
+    pretrain::resolve_hyperparameters(req.task.empty() ? experience.task : req.task,
+                                      explicit_hyperparameters(req), config, true,
+                                      params_.config_dir);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
   config.seed = req.seed;
   config.hidden.assign(req.hidden.begin(), req.hidden.end());
   if (config.hidden.empty()) config.hidden = params_.hidden;
@@ -244,7 +265,7 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
         },
         &cancel_);
     res.success = result.ok();
-    res.message = result.ok() ? "pretrained " + std::to_string(result.steps) +
+    res.message = result.ok() ? "pretrained " + std::to_string(result.steps_per_head) +
                                     " steps per head on " + std::to_string(result.pairs) + " pairs"
                               : result.message;
     res.checkpoint = result.checkpoint;

@@ -105,6 +105,38 @@ TEST(Presets, UnknownKeyIsAnErrorNamingTheFile) {
   fs::remove_all(dir);
 }
 
+TEST(Presets, ExplicitValueOverPresetOverDefault) {
+  const fs::path dir = fs::temp_directory_path() / "ntk_sac_precedence_test";
+  fs::create_directories(dir / "tasks");
+  std::ofstream(dir / "tasks" / "toy.yaml") << "pretrain:\n  a: 3\n  lr: 5e-7\n  epochs: 7\n";
+  const PretrainConfig defaults;
+  PretrainConfig c;
+  c.mu = 0.5;  // a value left from before is not kept: the default is
+  ExplicitHyperparameters given;
+  given.a = 0.0;  // explicit 0 beats the preset's 3
+  given.epochs = 2;
+  ASSERT_TRUE(resolve_hyperparameters("toy", given, c, true, dir.string()));
+  EXPECT_EQ(c.a, 0.0);
+  EXPECT_EQ(c.epochs, 2);
+  EXPECT_EQ(c.lr, 5e-7);         // the preset's
+  EXPECT_EQ(c.mu, defaults.mu);  // neither given nor in the preset
+  EXPECT_EQ(c.b, defaults.b);
+
+  PretrainConfig no_preset;
+  EXPECT_FALSE(resolve_hyperparameters("toy", given, no_preset, false, dir.string()));
+  EXPECT_EQ(no_preset.lr, defaults.lr);
+  EXPECT_EQ(no_preset.a, 0.0);
+
+  PretrainConfig no_file;
+  EXPECT_FALSE(resolve_hyperparameters("no_such_task", {}, no_file, true, dir.string()));
+  EXPECT_EQ(no_file.a, defaults.a);
+
+  std::ofstream(dir / "tasks" / "bad.yaml") << "pretrain:\n  a: [1, 2]\n";
+  PretrainConfig bad;
+  EXPECT_THROW(resolve_hyperparameters("bad", {}, bad, true, dir.string()), std::invalid_argument);
+  fs::remove_all(dir);
+}
+
 TEST(CriticFile, RoundTripAndErrors) {
   CriticSpec spec;
   spec.obs_dim = 3;
@@ -208,7 +240,10 @@ TEST(Pretrain, AscendsTheSurrogateAndWritesALoadableCheckpoint) {
     });
     ASSERT_TRUE(r.ok()) << r.message;
     EXPECT_EQ(calls, cfg.epochs + 1);
-    EXPECT_EQ(r.steps, 2 * cfg.epochs * ((e.num_pairs() + 63) / 64));
+    const std::int64_t steps_per_epoch = (e.num_pairs() + cfg.batch - 1) / cfg.batch;
+    EXPECT_EQ(r.steps_per_head, cfg.epochs * steps_per_epoch);
+    EXPECT_EQ(r.steps, 2 * r.steps_per_head);  // both heads
+    EXPECT_EQ(r.history.back().steps, r.steps_per_head);
     const double after = mean_surrogate(out, e, cfg, 2000);
     EXPECT_GT(after, before) << "b = " << b;
     std::printf(

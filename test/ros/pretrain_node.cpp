@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <future>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
@@ -21,6 +23,7 @@
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/pretrain/pretrainer.h"
 #include "ntk_sac/tasks/image.h"
 
 namespace fs = std::filesystem;
@@ -29,6 +32,8 @@ using ntk_sac::test::Collector;
 namespace {
 
 const char* const kService = "/pretrain/pretrain_critic";
+constexpr double kPresetA = 2.5;
+constexpr int kPresetEpochs = 3;
 
 /// Transitions of `episodes` random episodes of `task`, cut to the first `max` (0: all).
 std::vector<ntk_sac::pretrain::Transition> collect(const std::string& task, int episodes,
@@ -57,6 +62,11 @@ void truncate_copy(const std::string& from, const std::string& to, std::uintmax_
   fs::resize_file(to, bytes);
 }
 
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 class PretrainNodeTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -69,6 +79,15 @@ class PretrainNodeTest : public ::testing::Test {
     write_bag(small_bag_, collect("cartpole_swingup", 1, 400, 1));
     write_bag(large_bag_, collect("cartpole_swingup", 2, 0, 2));
     write_bag(other_bag_, collect("pendulum_swingup", 1, 200, 3));
+    // The node's presets: cartpole_swingup's differs from the defaults in a and epochs;
+    // pendulum_swingup's has a key no preset may have.
+    std::string config_dir;
+    ASSERT_TRUE(ros::param::get("~config_dir", config_dir));
+    fs::create_directories(fs::path(config_dir) / "tasks");
+    std::ofstream(fs::path(config_dir) / "tasks" / "cartpole_swingup.yaml")
+        << "pretrain:\n  a: " << kPresetA << "\n  epochs: " << kPresetEpochs << "\n";
+    std::ofstream(fs::path(config_dir) / "tasks" / "pendulum_swingup.yaml")
+        << "pretrain:\n  lamda: 1\n";
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -162,16 +181,24 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   const auto m = ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x));
   expect_metrics(srv.response.after, m);
 
-  // The heatmap: two 16 x 16 panels (before | after), as `ntk_sac ntk --png` draws them.
+  // Steps per head: 2 epochs of ceil(pairs / 64) minibatches.
+  const std::int64_t steps = 2 * ((e.num_pairs() + 63) / 64);
+  EXPECT_NE(srv.response.message.find("pretrained " + std::to_string(steps) + " steps per head"),
+            std::string::npos)
+      << srv.response.message;
+
+  // The heatmap: the PNG `ntk_sac ntk --png` writes for the initial (as saved: float32) and the
+  // pretrained critic on the same 16 pairs, byte for byte.
   EXPECT_EQ(srv.response.heatmap,
             fs::weakly_canonical(fs::path(output_dir_) / "small/ntk_before_after.png").string());
   ASSERT_TRUE(fs::is_regular_file(srv.response.heatmap));
   auto init = ntk_sac::pretrain::make_critic<double>(critic.spec, 7);
-  const ntk_sac::tasks::Image want = ntk_sac::pretrain::kernel_heatmap(
-      {ntk_sac::pretrain::ntk(init.q[0], x), ntk_sac::pretrain::ntk(critic.q[0], x)});
-  const ntk_sac::tasks::Image got = ntk_sac::tasks::read_png(srv.response.heatmap);
-  EXPECT_EQ(got.width, want.width);
-  EXPECT_EQ(got.height, want.height);
+  init.q[0].parameters() = init.q[0].parameters().cast<float>().cast<double>();
+  const std::string want = dir_ + "/want_heatmap.png";
+  ntk_sac::tasks::write_png(
+      want, ntk_sac::pretrain::kernel_heatmap(
+                {ntk_sac::pretrain::ntk(init.q[0], x), ntk_sac::pretrain::ntk(critic.q[0], x)}));
+  EXPECT_EQ(file_bytes(srv.response.heatmap), file_bytes(want));
 
   // One progress message for the initial critic (epoch 0), then one per epoch.
   ASSERT_GE(progress_.wait_for([](const ntk_sac::PretrainProgress& p) { return p.epoch == 2; }, 5.0,
@@ -184,6 +211,45 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
   EXPECT_EQ(first.epochs, 2u);
   EXPECT_TRUE(std::isfinite(first.objective));
   EXPECT_GE(first.elapsed, 0.0);
+}
+
+TEST_F(PretrainNodeTest, ExplicitValuesOverPresetOverDefaults) {
+  // small_request gives lr, epochs and batch; a and b are left at 0.
+  ntk_sac::PretrainCritic preset = small_request("precedence/preset.safetensors");
+  preset.request.epochs = 0;  // not given: the preset's
+  ASSERT_TRUE(ros::service::call(kService, preset));
+  ASSERT_TRUE(preset.response.success) << preset.response.message;
+  const auto from_preset = ntk_sac::pretrain::load_critic<double>(preset.response.checkpoint);
+  EXPECT_EQ(std::stod(from_preset.metadata.at("pretrain.a")), kPresetA);
+  EXPECT_EQ(std::stoi(from_preset.metadata.at("pretrain.epochs")), kPresetEpochs);
+  EXPECT_EQ(std::stod(from_preset.metadata.at("pretrain.b")),
+            ntk_sac::pretrain::PretrainConfig().b);                    // in neither: the default
+  EXPECT_EQ(std::stod(from_preset.metadata.at("pretrain.lr")), 1e-9);  // explicit
+
+  // a = 0, named in `given`, is explicit: it beats the preset's a.
+  ntk_sac::PretrainCritic zero = small_request("precedence/a0.safetensors");
+  zero.request.a = 0;
+  zero.request.given = {"a"};
+  ASSERT_TRUE(ros::service::call(kService, zero));
+  ASSERT_TRUE(zero.response.success) << zero.response.message;
+  const auto a0 = ntk_sac::pretrain::load_critic<double>(zero.response.checkpoint);
+  EXPECT_EQ(std::stod(a0.metadata.at("pretrain.a")), 0.0);
+  EXPECT_EQ(std::stoi(a0.metadata.at("pretrain.epochs")), 2);
+
+  ntk_sac::PretrainCritic unknown = small_request("precedence/unknown.safetensors");
+  unknown.request.given = {"lambda"};
+  expect_refused(unknown, "given names lambda");
+}
+
+TEST_F(PretrainNodeTest, BrokenPresetRefused) {
+  ntk_sac::PretrainCritic srv = small_request("broken_preset.safetensors");
+  srv.request.bags = {other_bag_};
+  srv.request.task = "pendulum_swingup";
+  expect_refused(srv, "pendulum_swingup.yaml: unknown key 'lamda'");
+  // The service is still there and free.
+  ntk_sac::PretrainCritic after = small_request("after_broken_preset.safetensors");
+  ASSERT_TRUE(ros::service::call(kService, after));
+  EXPECT_TRUE(after.response.success) << after.response.message;
 }
 
 TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {

@@ -7,6 +7,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,9 +60,25 @@ struct PretrainConfig {
 };
 
 /// Table A.1's presets and the rest, from config/tasks/<task>.yaml (keys mu, a, b, lr, epochs,
-/// batch, num_u). Only the keys present are applied. Returns false if there is no file for `task`.
+/// batch, num_u). Only the keys present are applied. Returns false if there is no file for `task`;
+/// throws std::invalid_argument (naming the file) for one that cannot be read or has another key.
 bool apply_task_preset(const std::string& task, PretrainConfig& config,
                        const std::string& config_dir = {});
+
+/// The hyperparameters a caller gives explicitly (a flag of `ntk_sac pretrain`, a field of the
+/// PretrainCritic service): set ones are used as they are, 0 included.
+struct ExplicitHyperparameters {
+  std::optional<double> a, b, mu, lr;
+  std::optional<int> epochs, batch, num_u;
+};
+
+/// The one precedence rule of `ntk_sac pretrain` and pretrain_node: for each of a, b, mu, lr,
+/// epochs, batch and num_u, the explicit value, else the task preset's (if use_preset and
+/// config/tasks/<task>.yaml has the key), else PretrainConfig's default. Sets only those seven
+/// fields of `config`. Returns whether a preset file was read; throws as apply_task_preset().
+bool resolve_hyperparameters(const std::string& task, const ExplicitHyperparameters& given,
+                             PretrainConfig& config, bool use_preset = true,
+                             const std::string& config_dir = {});
 /// Where presets are read from: $NTK_SAC_CONFIG_DIR, the source tree's config/ or the installed
 /// one.
 std::string config_directory();
@@ -90,9 +107,10 @@ struct PretrainResult {
   std::array<nn::MatrixD, 2> kernel_before, kernel_after;
   std::vector<EpochProgress> history;
   double seconds = 0;
-  std::int64_t steps = 0;
-  std::string checkpoint;  ///< out_path if written
-  PretrainConfig config;   ///< as run (architecture of an init file filled in)
+  std::int64_t steps = 0;           ///< SGD steps of both heads together
+  std::int64_t steps_per_head = 0;  ///< SGD steps of each head in the epochs completed
+  std::string checkpoint;           ///< out_path if written
+  PretrainConfig config;            ///< as run (architecture of an init file filled in)
   std::int64_t pairs = 0;
   bool ok() const { return status == Status::kDone; }
 };

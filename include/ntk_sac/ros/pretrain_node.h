@@ -9,10 +9,11 @@
 // written as one PNG (pretrain::kernel_heatmap of the result's kernels). Every check happens before
 // any work: a second request while one runs, bad numbers, a missing or wrong bag, an output path
 // outside `output_dir`, an unreadable init checkpoint are refused with success = false and a
-// message. Fields left at zero are filled from the task preset config/tasks/<task>.yaml (Table
-// A.1), then from the core defaults. The service runs on its own callback queue with two threads: a
-// running pretraining never blocks the transition subscriber, and a second request gets its refusal
-// at once. Progress (one message per epoch) on ~pretrain_progress. Parameters:
+// message, as is a task preset that cannot be read. Hyperparameters: the explicit value (non-zero,
+// or named in `given`), else the task preset config/tasks/<task>.yaml (Table A.1), else the core
+// default (pretrain::resolve_hyperparameters). The service runs on its own callback queue with two
+// threads: a running pretraining never blocks the transition subscriber, and a second request gets
+// its refusal at once. Progress (one message per epoch) on ~pretrain_progress. Parameters:
 // config/pretrain.yaml.
 #pragma once
 
