@@ -163,11 +163,16 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
                                 const ObjectiveCoefficients& c, nn::VectorD& grad) {
   const Eigen::Index b = half_batch(net, x2);
   if (!batched(net)) return evaluate_per_pair(net, x2, c, grad);
-  const Eigen::Index rows = 2 * b;
-  const int layers = net.num_layers();
-  const double* params = net.parameters().data();
+  const double j = first_pass(net, x2, c, b);
+  forward_tangents(net);
+  backward_tangents(net, grad);
+  return j;
+}
 
-  // First pass: h and d of every layer and row, the NTK entries, the signs and the coefficients.
+// h and d of every layer and row, the NTK entries, the signs and the coefficients; returns J.
+double ExactObjective::first_pass(nn::Network<double>& net, const nn::MatrixD& x2,
+                                  const ObjectiveCoefficients& c, Eigen::Index b) {
+  const Eigen::Index rows = 2 * b;
   ones_.setOnes(rows, 1);
   net.forward(x2);
   net.backward(ones_, false, false);
@@ -179,14 +184,20 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
   alpha_.tail(b) = cross_.unaryExpr(&sign) * (-c.b / double(b));
   beta_.head(b) = alpha_.tail(b);
   beta_.tail(b).setZero();
+  return j;
+}
 
-  // Forward tangents.
+// Forward tangents R{h} of every layer's output (tangent_), from the first pass.
+void ExactObjective::forward_tangents(const nn::Network<double>& net) {
+  const Eigen::Index rows = ones_.rows();
+  const int layers = net.num_layers();
+  const double* params = net.parameters().data();
   offsets_.assign(std::size_t(layers) + 1, 0);
   for (int l = 0; l < layers; ++l)
     offsets_[std::size_t(l) + 1] = offsets_[std::size_t(l)] + net.layer(l).num_parameters();
   tangent_.resize(std::size_t(layers) + 1);
   tangent_[0].setZero(rows, net.in_features());
-  int first_tangent = layers;  // tangent_[l] is exactly zero for l < first_tangent
+  first_tangent_ = layers;  // tangent_[l] is exactly zero for l < first_tangent_
   for (int l = 0; l < layers; ++l) {
     const auto& layer = net.layer(l);
     const auto type = layer.type();
@@ -199,7 +210,7 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
     auto& ty = tangent_[std::size_t(l) + 1];
     ty.resize(rows, out);
     if (type == "linear") {
-      if (l < first_tangent)
+      if (l < first_tangent_)
         ty.setZero();
       else
         nn::gemm<double>(false, true, int(rows), out, in, 1.0, t.data(), in, theta, in, 0.0,
@@ -207,7 +218,7 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
       partner_dots(coef_top_, alpha_, h, h, true, 1.0);
       partner_dots(coef_bottom_, beta_, h, h, false, 1.0);
       add_partners(ty, coef_top_, coef_bottom_, d);
-      first_tangent = std::min(first_tangent, l + 1);
+      first_tangent_ = std::min(first_tangent_, l + 1);
     } else if (type == "relu") {
       ty = (y.array() > 0.0).select(t, 0.0);
     } else if (type == "tanh") {
@@ -220,11 +231,17 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
       ty = (xhat_dot_.array().rowwise() * gamma.transpose().array()) +
            gamma_dot_.array() * ln.normalized().array();
       add_partners(ty, alpha_, beta_, d);  // beta'
-      first_tangent = std::min(first_tangent, l + 1);
+      first_tangent_ = std::min(first_tangent_, l + 1);
     }
   }
+}
 
-  // Backward tangents, and the summed Hessian-vector products as the parameter gradient.
+// Backward tangents from the output down, and the summed Hessian-vector products as the
+// parameter gradient.
+void ExactObjective::backward_tangents(nn::Network<double>& net, nn::VectorD& grad) {
+  const Eigen::Index rows = ones_.rows();
+  const int layers = net.num_layers();
+  const double* params = net.parameters().data();
   grad.setZero(Eigen::Index(net.num_parameters()));
   back_.setZero(rows, net.out_features());
   for (int l = layers - 1; l >= 0; --l) {
@@ -242,7 +259,7 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
     if (type == "linear") {
       nn::gemm<double>(true, false, out, in, int(rows), 1.0, back_.data(), out, h.data(), in, 1.0,
                        g, in);
-      if (l >= first_tangent)
+      if (l >= first_tangent_)
         nn::gemm<double>(true, false, out, in, int(rows), 1.0, d.data(), out, t.data(), in, 1.0, g,
                          in);
       nn::VectorMap<double>(g + std::size_t(out) * in, out) += back_.colwise().sum().transpose();
@@ -259,38 +276,48 @@ double ExactObjective::evaluate(nn::Network<double>& net, const nn::MatrixD& x2,
       back_next_ = back_.array() * (1.0 - y.array().square()) -
                    2.0 * y.array() * tangent_[std::size_t(l) + 1].array() * d.array();
     } else {  // layer_norm
-      const auto& ln = static_cast<const nn::LayerNorm<double>&>(layer);
-      const auto& xhat = ln.normalized();
-      const auto& rstd = ln.inv_std();
-      const auto gamma = nn::ConstVectorMap<double>(theta, out);
-      normalized_tangent(ln, t);  // xhat_dot_
-      nn::VectorMap<double>(g, out) +=
-          (back_.cwiseProduct(xhat) + d.cwiseProduct(xhat_dot_)).colwise().sum().transpose();
-      nn::VectorMap<double>(g + out, out) += back_.colwise().sum().transpose();
-      if (need_input) {
-        gamma_tangent(ln, d);  // gamma_dot_, then R{g} in its place
-        gamma_dot_ =
-            (back_.array().rowwise() * gamma.transpose().array()) + d.array() * gamma_dot_.array();
-        const auto g0 = d.array().rowwise() * gamma.transpose().array();
-        mean_[0] = g0.rowwise().mean();                   // mean(g)
-        mean_[1] = (g0 * xhat.array()).rowwise().mean();  // mean(g xhat)
-        mean_[2] = gamma_dot_.rowwise().mean();           // mean(R{g})
-        mean_[3] = (gamma_dot_.array() * xhat.array() + g0 * xhat_dot_.array())
-                       .rowwise()
-                       .mean();                            // mean(R{g xhat})
-        mean_[4] = t.cwiseProduct(xhat).rowwise().mean();  // mean(xhat t)
-        back_next_ =
-            net.activation_gradient(l).array().colwise() * (-rstd.array() * mean_[4].array()) +
-            (gamma_dot_.array().colwise() - mean_[2].array() -
-             xhat_dot_.array().colwise() * mean_[1].array() -
-             xhat.array().colwise() * mean_[3].array())
-                    .colwise() *
-                rstd.array();
-      }
+      layer_norm_backward_tangent(net, l, g, need_input);
     }
     back_.swap(back_next_);
   }
-  return j;
+}
+
+// Layer l, a LayerNorm: its parameters' part of the gradient into g and, if need_input, the
+// backward tangent below it into back_next_.
+void ExactObjective::layer_norm_backward_tangent(nn::Network<double>& net, int l, double* g,
+                                                 bool need_input) {
+  const auto& layer = net.layer(l);
+  const int out = layer.out_features();
+  const double* theta = net.parameters().data() + offsets_[std::size_t(l)];
+  const auto& d = net.activation_gradient(l + 1);
+  const auto& t = tangent_[std::size_t(l)];
+  const auto& ln = static_cast<const nn::LayerNorm<double>&>(layer);
+  const auto& xhat = ln.normalized();
+  const auto& rstd = ln.inv_std();
+  const auto gamma = nn::ConstVectorMap<double>(theta, out);
+  normalized_tangent(ln, t);  // xhat_dot_
+  nn::VectorMap<double>(g, out) +=
+      (back_.cwiseProduct(xhat) + d.cwiseProduct(xhat_dot_)).colwise().sum().transpose();
+  nn::VectorMap<double>(g + out, out) += back_.colwise().sum().transpose();
+  if (need_input) {
+    gamma_tangent(ln, d);  // gamma_dot_, then R{g} in its place
+    gamma_dot_ =
+        (back_.array().rowwise() * gamma.transpose().array()) + d.array() * gamma_dot_.array();
+    const auto g0 = d.array().rowwise() * gamma.transpose().array();
+    mean_[0] = g0.rowwise().mean();                   // mean(g)
+    mean_[1] = (g0 * xhat.array()).rowwise().mean();  // mean(g xhat)
+    mean_[2] = gamma_dot_.rowwise().mean();           // mean(R{g})
+    mean_[3] = (gamma_dot_.array() * xhat.array() + g0 * xhat_dot_.array())
+                   .rowwise()
+                   .mean();                            // mean(R{g xhat})
+    mean_[4] = t.cwiseProduct(xhat).rowwise().mean();  // mean(xhat t)
+    back_next_ =
+        net.activation_gradient(l).array().colwise() * (-rstd.array() * mean_[4].array()) +
+        (gamma_dot_.array().colwise() - mean_[2].array() -
+         xhat_dot_.array().colwise() * mean_[1].array() - xhat.array().colwise() * mean_[3].array())
+                .colwise() *
+            rstd.array();
+  }
 }
 
 void ExactObjective::normalized_tangent(const nn::LayerNorm<double>& ln, const nn::MatrixD& t) {

@@ -73,6 +73,12 @@ class ExactObjective {
                            const ObjectiveCoefficients& c, nn::VectorD& grad);
 
  private:
+  // The passes of evaluate() (see objective.cpp for the maths).
+  double first_pass(nn::Network<double>& net, const nn::MatrixD& x2, const ObjectiveCoefficients& c,
+                    Eigen::Index b);
+  void forward_tangents(const nn::Network<double>& net);
+  void backward_tangents(nn::Network<double>& net, nn::VectorD& grad);
+  void layer_norm_backward_tangent(nn::Network<double>& net, int l, double* g, bool need_input);
   void normalized_tangent(const nn::LayerNorm<double>& ln, const nn::MatrixD& t);  // xhat_dot_
   void gamma_tangent(const nn::LayerNorm<double>& ln, const nn::MatrixD& d);       // gamma_dot_
 
@@ -83,6 +89,7 @@ class ExactObjective {
   nn::VectorD mean_[5];
   std::vector<std::size_t> offsets_;
   std::vector<nn::MatrixD> tangent_;  ///< forward tangents R{h} of every activation
+  int first_tangent_ = 0;             ///< tangent_[l] is exactly zero for l < first_tangent_
   nn::MatrixD back_, back_next_, xhat_dot_, gamma_dot_;
 };
 
