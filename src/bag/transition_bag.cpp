@@ -282,13 +282,20 @@ TransitionBagWriter::~TransitionBagWriter() {
   }
 }
 
+void TransitionBagWriter::abandon() {
+  // rosbag::Bag's destructor closes the bag, and closing a bag whose file failed throws again,
+  // out of a destructor (std::terminate): a failed bag is released, never destroyed.
+  static_cast<void>(bag_.release());
+}
+
 void TransitionBagWriter::write(const pretrain::Transition& t) {
   if (!bag_) throw BagError(path_ + ": writer is closed");
   const ros::Time stamp(1.0 + double(count_) * dt_);
   try {
     bag_->write(topic_, stamp, to_message(t, stamp, std::uint32_t(count_)));
   } catch (const rosbag::BagException& e) {
-    throw BagError("cannot write " + path_ + ": " + e.what());
+    abandon();
+    throw BagError("cannot write " + path_ + ".active: " + e.what());
   }
   ++count_;
 }
@@ -298,8 +305,8 @@ void TransitionBagWriter::close() {
   try {
     bag_->close();
   } catch (const rosbag::BagException& e) {
-    bag_.reset();
-    throw BagError("cannot finish " + path_ + ": " + e.what());
+    abandon();
+    throw BagError("cannot finish " + path_ + ".active: " + e.what());
   }
   bag_.reset();
   std::error_code ec;

@@ -38,6 +38,40 @@ Timing time_it(const std::function<void()>& fn, int warmup, int reps) {
   return t;
 }
 
+// The machine's FP32 peak on `threads` threads, GFLOP/s: independent chains of vector FMAs (no
+// memory traffic), as wide as this build's instruction set (-march), best of 5 timings.
+double measured_fma_peak(int threads) {
+  using Lanes = float __attribute__((vector_size(64)));  // one AVX-512 register, or two of AVX2
+  constexpr int kChains = 16;  // covers the FMA latency times the FMA units' throughput
+  constexpr int kLanes = int(sizeof(Lanes) / sizeof(float));
+  constexpr long kIterations = 4'000'000;
+  double best = 0;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    float sink = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : sink)
+    {
+      Lanes acc[kChains];
+      Lanes mul, add;
+      for (int i = 0; i < kLanes; ++i) {
+        mul[i] = 0.9999999f;
+        add[i] = 1e-7f * float(i + 1);
+      }
+      for (int c = 0; c < kChains; ++c) acc[c] = add * float(c);
+      for (long it = 0; it < kIterations; ++it) {
+        for (int c = 0; c < kChains; ++c) acc[c] = acc[c] * mul + add;  // contracted to an FMA
+      }
+      for (int c = 0; c < kChains; ++c)
+        for (int i = 0; i < kLanes; ++i) sink += acc[c][i];
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    volatile float keep = sink;
+    static_cast<void>(keep);
+    best = std::max(best, 2.0 * kChains * kLanes * double(kIterations) * threads / s / 1e9);
+  }
+  return best;
+}
+
 void bench_mlp(int hidden, int depth, int batch, int in, int threads, int reps, double peak) {
   nn::set_num_threads(threads);
   nn::MlpSpec spec;
@@ -80,15 +114,23 @@ void add_bench_commands(CLI::App& app) {
   auto* nn_cmd = bench->add_subcommand(
       "nn", "MLP forward+backward GFLOP/s at 1024x2/batch 1024 (2 threads) and 256x2/256 (1)");
   static int reps = 30;
-  static double peak1 = 225, peak2 = 455;
+  static double peak1 = 0, peak2 = 0;
   nn_cmd->add_option("--reps", reps, "timed repetitions")->check(CLI::PositiveNumber);
-  nn_cmd->add_option("--peak1", peak1, "one-core FP32 peak, GFLOP/s (performance.md)");
-  nn_cmd->add_option("--peak2", peak2, "two-core FP32 peak, GFLOP/s (performance.md)");
+  nn_cmd->add_option("--peak1", peak1,
+                     "one-core FP32 peak to compare against, GFLOP/s (default: measured)");
+  nn_cmd->add_option("--peak2", peak2,
+                     "two-core FP32 peak to compare against, GFLOP/s (default: measured)");
   nn_cmd->callback([] {
     std::printf("gemm backend: %s\n", nn::blas_backend().c_str());
-    bench_mlp(1024, 2, 1024, 30, 2, reps, peak2);
-    bench_mlp(1024, 2, 1024, 30, 1, reps, peak1);
-    bench_mlp(256, 2, 256, 30, 1, reps, peak1);
+    const double p1 = peak1 > 0 ? peak1 : measured_fma_peak(1);
+    const double p2 = peak2 > 0 ? peak2 : measured_fma_peak(2);
+    std::printf("FP32 peak: 1 thread %.0f GFLOP/s (%s), 2 threads %.0f GFLOP/s (%s)\n", p1,
+                peak1 > 0 ? "given by --peak1" : "measured: FMA loop at this build's vector width",
+                p2,
+                peak2 > 0 ? "given by --peak2" : "measured: FMA loop at this build's vector width");
+    bench_mlp(1024, 2, 1024, 30, 2, reps, p2);
+    bench_mlp(1024, 2, 1024, 30, 1, reps, p1);
+    bench_mlp(256, 2, 256, 30, 1, reps, p1);
   });
 }
 

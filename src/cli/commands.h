@@ -2,6 +2,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <stdexcept>
+#include <string>
 
 namespace ntk_sac::cli {
 
@@ -10,9 +12,20 @@ void add_task_commands(CLI::App& app);      // task_commands.cpp: tasks, rollout
 void add_train_commands(CLI::App& app);     // train_commands.cpp: train (SAC)
 void add_pretrain_commands(CLI::App& app);  // pretrain_commands.cpp: collect, pretrain, ntk
 
+/// Exit statuses of `ntk_sac` (main.cpp): 0 done; 1 failed during the work (e.g. a write error,
+/// a diverged pretraining); 2 a usage error, reported before any work (a bad option or value, an
+/// unknown task, an unreadable input, an unwritable output); 130 interrupted by SIGINT (Ctrl-C),
+/// after saving what there was to save.
+constexpr int kExitInterrupted = 130;
+
 /// Thrown by a subcommand for a user error: printed as "ntk_sac <command>: <message>", exit 2.
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// Throws UsageError unless `path` can be written as a file: its directory exists and is
+/// writable, and it is not a directory or a read-only file. For checking outputs before the work.
+void require_writable_output(const std::string& command, const std::string& option,
+                             const std::string& path);
 
 }  // namespace ntk_sac::cli

@@ -9,20 +9,35 @@
 #include <vector>
 
 #include "commands.h"
+#include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/pretrain/pretrainer.h"
 #include "ntk_sac/tasks/task.h"
-#ifdef NTK_SAC_HAVE_BAG
-#include "ntk_sac/bag/transition_bag.h"
-#endif
 
 namespace ntk_sac::cli {
 namespace {
 
 std::atomic<bool> g_interrupted{false};
-void on_pretrain_sigint(int) { g_interrupted = true; }
+void set_interrupted(int) { g_interrupted = true; }
 
-#ifdef NTK_SAC_HAVE_BAG
+// SIGINT sets g_interrupted while this is in scope (a long job's Ctrl-C: stop, save, exit 130).
+class SigintFlag {
+ public:
+  SigintFlag() {
+    g_interrupted = false;
+    struct sigaction action {};
+    action.sa_handler = set_interrupted;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &previous_);
+  }
+  ~SigintFlag() { sigaction(SIGINT, &previous_, nullptr); }
+  SigintFlag(const SigintFlag&) = delete;
+  SigintFlag& operator=(const SigintFlag&) = delete;
+
+ private:
+  struct sigaction previous_ {};
+};
+
 pretrain::Experience load_bags(const std::vector<std::string>& bags, const std::string& topic,
                                std::int64_t cap, const std::string& task) {
   bag::ReadOptions ro;
@@ -39,12 +54,6 @@ pretrain::Experience load_bags(const std::vector<std::string>& bags, const std::
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return e;
 }
-#else
-pretrain::Experience load_bags(const std::vector<std::string>&, const std::string&, std::int64_t,
-                               const std::string&) {
-  throw UsageError("this build has no rosbag support (src/bag)");
-}
-#endif
 
 void print_metrics_row(const std::string& label, const pretrain::NtkMetrics& m) {
   std::printf("%-28s %5d %12.5g %12.5g %8.4f %8.3f %6d\n", label.c_str(), m.n, m.mean_diagonal,
@@ -77,7 +86,6 @@ void add_collect(CLI::App& app) {
   sub->add_option("--topic", a->topic, "Topic of the ntk_sac/Transition messages")
       ->capture_default_str();
   sub->callback([a] {
-#ifdef NTK_SAC_HAVE_BAG
     tasks::TaskSpec spec;
     try {
       spec = tasks::task_spec(a->o.task);
@@ -86,6 +94,7 @@ void add_collect(CLI::App& app) {
     }
     if (a->o.episodes <= 0) throw UsageError("collect: --episodes must be positive");
     if (a->o.action_repeat <= 0) throw UsageError("collect: --action-repeat must be positive");
+    require_writable_output("collect", "--out", a->out);
     std::unique_ptr<bag::TransitionBagWriter> writer;
     try {
       writer = std::make_unique<bag::TransitionBagWriter>(
@@ -94,150 +103,189 @@ void add_collect(CLI::App& app) {
       throw UsageError(e.what());
     }
     std::uint32_t last_episode = 0;
-    const auto n = pretrain::collect_random(a->o, [&](const pretrain::Transition& t) {
-      writer->write(t);
-      if (t.episode != last_episode && (t.episode % 10 == 0)) {
-        std::fprintf(stderr, "collect: episode %u/%d, %lld transitions\n", t.episode, a->o.episodes,
-                     static_cast<long long>(writer->count()));
-      }
-      last_episode = t.episode;
-    });
+    std::int64_t n = 0;
+    {
+      const SigintFlag sigint;
+      // A write error (BagError) ends the command with status 1 and a message.
+      n = pretrain::collect_random(
+          a->o,
+          [&](const pretrain::Transition& t) {
+            writer->write(t);
+            if (t.episode != last_episode && (t.episode % 10 == 0)) {
+              std::fprintf(stderr, "collect: episode %u/%d, %lld transitions\n", t.episode,
+                           a->o.episodes, static_cast<long long>(writer->count()));
+            }
+            last_episode = t.episode;
+          },
+          &g_interrupted);
+    }
     writer->close();
+    if (g_interrupted) {
+      std::printf("collect: interrupted: %lld transitions of %s (whole episodes) -> %s\n",
+                  static_cast<long long>(n), a->o.task.c_str(), a->out.c_str());
+      throw CLI::RuntimeError(kExitInterrupted);
+    }
     std::printf("collect: %lld transitions of %s (%d episodes, seed %llu) on %s -> %s\n",
                 static_cast<long long>(n), a->o.task.c_str(), a->o.episodes,
                 static_cast<unsigned long long>(a->o.seed), a->topic.c_str(), a->out.c_str());
-#else
-    throw UsageError("this build has no rosbag support (src/bag)");
-#endif
   });
 }
 
 // ---- pretrain -------------------------------------------------------------------------------
 
+struct PretrainArgs {
+  pretrain::PretrainConfig c;
+  std::vector<std::string> bags;
+  std::string topic, hidden = "1024,1024", activation = "relu", objective = "surrogate",
+                     precision = "auto";
+  std::int64_t cap = 0;
+  int threads = 0;
+  bool json = false, no_preset = false;
+  // The hyperparameter options, to tell which were given (given ones win over the preset).
+  CLI::Option *a = nullptr, *b = nullptr, *mu = nullptr, *lr = nullptr, *epochs = nullptr,
+              *batch = nullptr, *num_u = nullptr;
+};
+
+void add_pretrain_options(CLI::App& sub, PretrainArgs& a) {
+  sub.add_option("--bag", a.bags, "Experience bag(s) of ntk_sac/Transition")->required();
+  sub.add_option("--topic", a.topic,
+                 "Topic in the bags (default: every ntk_sac/Transition topic, e.g. the "
+                 "`transition` of rosbag record)");
+  sub.add_option("--max-transitions", a.cap, "Read at most this many transitions (0: all)");
+  sub.add_option("--out", a.c.out_path, "Critic file (safetensors), saved after every epoch")
+      ->required();
+  sub.add_option("--task", a.c.task,
+                 "Expected task; its config/tasks/<task>.yaml preset (Table A.1) gives the "
+                 "defaults (without --task: the bag's task)");
+  sub.add_flag("--no-preset", a.no_preset, "Ignore the task preset");
+  a.a = sub.add_option("--a", a.c.a, "Coefficient of the gradient-norm term");
+  a.b = sub.add_option("--b", a.c.b, "Coefficient of the cross term");
+  a.mu = sub.add_option("--mu", a.c.mu, "Smoothing of the surrogate");
+  a.lr = sub.add_option("--lr", a.c.lr, "lambda: SGD ascent learning rate");
+  a.epochs = sub.add_option("--epochs", a.c.epochs, "Epochs over the experience");
+  a.batch = sub.add_option("--batch", a.c.batch, "Pairs per step (the paper gives none)");
+  a.num_u = sub.add_option("--num-u", a.c.num_u, "U draws averaged per step");
+  sub.add_option("--seed", a.c.seed, "Seed of initialisation, minibatches and U draws")
+      ->capture_default_str();
+  sub.add_option("--hidden", a.hidden, "Critic hidden widths")->capture_default_str();
+  sub.add_option("--activation", a.activation, "relu or tanh")->capture_default_str();
+  sub.add_option("--init", a.c.init_path, "Start from this critic file (its architecture)");
+  sub.add_option("--objective", a.objective, "surrogate (Eq. 12) or exact (Eq. 9)")
+      ->capture_default_str();
+  sub.add_option("--precision", a.precision, "auto (double when mu < 1e-4), float or double")
+      ->capture_default_str();
+  sub.add_option("--probe-n", a.c.probe_n, "State-action pairs of the NTK probe")
+      ->capture_default_str();
+  sub.add_option("--probe-shuffle", a.c.probe_seed,
+                 "Sample the probe with this seed (default: the first pairs)");
+  sub.add_option("--threads", a.threads, "BLAS threads (0: the library's default)");
+  sub.add_flag("--json", a.json,
+               "Print one JSON object with the config, NTK before/after, "
+               "and the per-epoch history");
+}
+
+// The parsed options and the experience's task preset, by resolve_hyperparameters()'s rule.
+// Returns whether a preset was applied.
+bool resolve_pretrain_config(PretrainArgs& a, const std::string& task) {
+  auto& c = a.c;
+  try {
+    c.hidden = nn::parse_widths(a.hidden);
+    c.activation = nn::parse_activation(a.activation);
+    c.objective = pretrain::parse_objective(a.objective);
+    c.precision = pretrain::parse_precision(a.precision);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("pretrain: ") + e.what());
+  }
+  pretrain::ExplicitHyperparameters given;
+  if (a.a->count()) given.a = c.a;
+  if (a.b->count()) given.b = c.b;
+  if (a.mu->count()) given.mu = c.mu;
+  if (a.lr->count()) given.lr = c.lr;
+  if (a.epochs->count()) given.epochs = c.epochs;
+  if (a.batch->count()) given.batch = c.batch;
+  if (a.num_u->count()) given.num_u = c.num_u;
+  bool preset = false;
+  try {
+    preset = pretrain::resolve_hyperparameters(task, given, c, !a.no_preset);
+    c.validate();
+  } catch (const std::invalid_argument& err) {
+    throw UsageError(std::string("pretrain: ") + err.what());
+  }
+  return preset;
+}
+
+void print_pretrain_plan(const pretrain::Experience& e, const pretrain::PretrainConfig& c,
+                         bool preset) {
+  std::fprintf(stderr,
+               "pretrain: %s, %lld transitions, %lld pairs; %s%s a %g b %g mu %g lr %g, %d "
+               "epochs, batch %d, %d U per step, %s precision, objective %s\n",
+               e.task.c_str(), static_cast<long long>(e.num_transitions()),
+               static_cast<long long>(e.num_pairs()), preset ? "preset " : "",
+               preset ? ("config/tasks/" + e.task + ".yaml,").c_str() : "", c.a, c.b, c.mu, c.lr,
+               c.epochs, c.batch, c.num_u, c.use_double() ? "double" : "float",
+               pretrain::to_string(c.objective).c_str());
+}
+
+void print_epoch(const pretrain::EpochProgress& p) {
+  std::fprintf(stderr,
+               "epoch %3d/%d  Q1: J %11.5g diag %10.4g |off| %10.4g   Q2: J %11.5g diag "
+               "%10.4g |off| %10.4g   %7.1f s\n",
+               p.epoch, p.epochs, p.heads[0].j, p.heads[0].mean_diagonal,
+               p.heads[0].mean_abs_off_diagonal, p.heads[1].j, p.heads[1].mean_diagonal,
+               p.heads[1].mean_abs_off_diagonal, p.seconds);
+}
+
+void print_pretrain_result(const pretrain::PretrainResult& r, bool json) {
+  if (json) {
+    std::printf("%s\n", pretrain::to_json(r).dump(2).c_str());
+    return;
+  }
+  print_metrics_header();
+  for (std::size_t h = 0; h < 2; ++h) {
+    print_metrics_row("Q" + std::to_string(h + 1) + " before", r.before[h]);
+    print_metrics_row("Q" + std::to_string(h + 1) + " after", r.after[h]);
+  }
+  std::printf("pretrain: %lld steps per head in %.1f s -> %s\n",
+              static_cast<long long>(r.steps_per_head), r.seconds, r.checkpoint.c_str());
+}
+
 void add_pretrain(CLI::App& app) {
-  struct Args {
-    pretrain::PretrainConfig c;
-    std::vector<std::string> bags;
-    std::string topic, hidden = "1024,1024", activation = "relu", objective = "surrogate",
-                       precision = "auto";
-    std::int64_t cap = 0;
-    int threads = 0;
-    bool json = false, no_preset = false;
-  };
-  auto a = std::make_shared<Args>();
+  auto a = std::make_shared<PretrainArgs>();
   auto* sub = app.add_subcommand(
       "pretrain", "Unsupervised critic pretraining (Algorithm 1) of both heads of a double critic");
-  sub->add_option("--bag", a->bags, "Experience bag(s) of ntk_sac/Transition")->required();
-  sub->add_option("--topic", a->topic,
-                  "Topic in the bags (default: every ntk_sac/Transition topic, e.g. the "
-                  "`transition` of rosbag record)");
-  sub->add_option("--max-transitions", a->cap, "Read at most this many transitions (0: all)");
-  sub->add_option("--out", a->c.out_path, "Critic file (safetensors), saved after every epoch")
-      ->required();
-  sub->add_option("--task", a->c.task,
-                  "Expected task; its config/tasks/<task>.yaml preset (Table A.1) gives the "
-                  "defaults (without --task: the bag's task)");
-  sub->add_flag("--no-preset", a->no_preset, "Ignore the task preset");
-  auto* o_a = sub->add_option("--a", a->c.a, "Coefficient of the gradient-norm term");
-  auto* o_b = sub->add_option("--b", a->c.b, "Coefficient of the cross term");
-  auto* o_mu = sub->add_option("--mu", a->c.mu, "Smoothing of the surrogate");
-  auto* o_lr = sub->add_option("--lr", a->c.lr, "lambda: SGD ascent learning rate");
-  auto* o_ep = sub->add_option("--epochs", a->c.epochs, "Epochs over the experience");
-  auto* o_bs = sub->add_option("--batch", a->c.batch, "Pairs per step (the paper gives none)");
-  auto* o_nu = sub->add_option("--num-u", a->c.num_u, "U draws averaged per step");
-  sub->add_option("--seed", a->c.seed, "Seed of initialisation, minibatches and U draws")
-      ->capture_default_str();
-  sub->add_option("--hidden", a->hidden, "Critic hidden widths")->capture_default_str();
-  sub->add_option("--activation", a->activation, "relu or tanh")->capture_default_str();
-  sub->add_option("--init", a->c.init_path, "Start from this critic file (its architecture)");
-  sub->add_option("--objective", a->objective, "surrogate (Eq. 12) or exact (Eq. 9)")
-      ->capture_default_str();
-  sub->add_option("--precision", a->precision, "auto (double when mu < 1e-4), float or double")
-      ->capture_default_str();
-  sub->add_option("--probe-n", a->c.probe_n, "State-action pairs of the NTK probe")
-      ->capture_default_str();
-  sub->add_option("--probe-shuffle", a->c.probe_seed,
-                  "Sample the probe with this seed (default: the first pairs)");
-  sub->add_option("--threads", a->threads, "BLAS threads (0: the library's default)");
-  sub->add_flag("--json", a->json,
-                "Print one JSON object with the config, NTK before/after, "
-                "and the per-epoch history");
-  sub->callback([a, o_a, o_b, o_mu, o_lr, o_ep, o_bs, o_nu] {
-    auto& c = a->c;
-    try {
-      c.hidden = nn::parse_widths(a->hidden);
-      c.activation = nn::parse_activation(a->activation);
-      c.objective = pretrain::parse_objective(a->objective);
-      c.precision = pretrain::parse_precision(a->precision);
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("pretrain: ") + e.what());
-    }
+  add_pretrain_options(*sub, *a);
+  sub->callback([a] {
+    require_writable_output("pretrain", "--out", a->c.out_path);
     if (a->threads > 0) nn::set_num_threads(a->threads);
-    const pretrain::Experience e = load_bags(a->bags, a->topic, a->cap, c.task);
-    // Presets under explicit flags: remember them, apply the preset, put them back.
-    const pretrain::PretrainConfig given = c;
-    bool preset = false;
-    if (!a->no_preset) {
-      try {
-        preset = pretrain::apply_task_preset(e.task, c);
-      } catch (const std::invalid_argument& err) {
-        throw UsageError(err.what());
-      }
-    }
-    if (o_a->count()) c.a = given.a;
-    if (o_b->count()) c.b = given.b;
-    if (o_mu->count()) c.mu = given.mu;
-    if (o_lr->count()) c.lr = given.lr;
-    if (o_ep->count()) c.epochs = given.epochs;
-    if (o_bs->count()) c.batch = given.batch;
-    if (o_nu->count()) c.num_u = given.num_u;
-    try {
-      c.validate();
-    } catch (const std::invalid_argument& err) {
-      throw UsageError(std::string("pretrain: ") + err.what());
-    }
-    std::fprintf(stderr,
-                 "pretrain: %s, %lld transitions, %lld pairs; %s%s a %g b %g mu %g lr %g, %d "
-                 "epochs, batch %d, %d U per step, %s precision, objective %s\n",
-                 e.task.c_str(), static_cast<long long>(e.num_transitions()),
-                 static_cast<long long>(e.num_pairs()), preset ? "preset " : "",
-                 preset ? ("config/tasks/" + e.task + ".yaml,").c_str() : "", c.a, c.b, c.mu, c.lr,
-                 c.epochs, c.batch, c.num_u, c.use_double() ? "double" : "float",
-                 pretrain::to_string(c.objective).c_str());
-    auto progress = [](const pretrain::EpochProgress& p) {
-      std::fprintf(stderr,
-                   "epoch %3d/%d  Q1: J %11.5g diag %10.4g |off| %10.4g   Q2: J %11.5g diag "
-                   "%10.4g |off| %10.4g   %7.1f s\n",
-                   p.epoch, p.epochs, p.heads[0].j, p.heads[0].mean_diagonal,
-                   p.heads[0].mean_abs_off_diagonal, p.heads[1].j, p.heads[1].mean_diagonal,
-                   p.heads[1].mean_abs_off_diagonal, p.seconds);
-    };
-    g_interrupted = false;
-    auto previous = std::signal(SIGINT, on_pretrain_sigint);
+    const pretrain::Experience e = load_bags(a->bags, a->topic, a->cap, a->c.task);
+    const bool preset = resolve_pretrain_config(*a, e.task);
+    print_pretrain_plan(e, a->c, preset);
     pretrain::PretrainResult r;
     try {
-      r = pretrain::pretrain(e, c, progress, &g_interrupted);
+      const SigintFlag sigint;
+      r = pretrain::pretrain(e, a->c, print_epoch, &g_interrupted);
     } catch (const std::invalid_argument& err) {
-      std::signal(SIGINT, previous);
       throw UsageError(std::string("pretrain: ") + err.what());
     }
-    std::signal(SIGINT, previous);
-    if (a->json) {
-      std::printf("%s\n", pretrain::to_json(r).dump(2).c_str());
-    } else {
-      print_metrics_header();
-      for (int h = 0; h < 2; ++h) {
-        print_metrics_row("Q" + std::to_string(h + 1) + " before", r.before[std::size_t(h)]);
-        print_metrics_row("Q" + std::to_string(h + 1) + " after", r.after[std::size_t(h)]);
-      }
-      std::printf("pretrain: %lld steps per head in %.1f s -> %s\n",
-                  static_cast<long long>(r.steps / 2), r.seconds, r.checkpoint.c_str());
+    print_pretrain_result(r, a->json);
+    if (r.status == pretrain::PretrainResult::Status::kCancelled) {
+      std::fprintf(stderr, "pretrain: %s\n", r.message.c_str());
+      throw CLI::RuntimeError(kExitInterrupted);
     }
     if (!r.ok()) throw std::runtime_error(r.message);
   });
 }
 
 // ---- ntk ------------------------------------------------------------------------------------
+
+// --csv FILE for critic i of n: FILE itself for one critic, FILE_<i+1> (before the extension) for
+// several.
+std::string csv_path(std::string path, std::size_t i, std::size_t n) {
+  if (n == 1) return path;
+  const auto dot = path.rfind('.');
+  const std::string suffix = "_" + std::to_string(i + 1);
+  return dot == std::string::npos ? path + suffix : path.insert(dot, suffix);
+}
 
 void add_ntk(CLI::App& app) {
   struct Args {
@@ -275,6 +323,9 @@ void add_ntk(CLI::App& app) {
   sub->callback([a] {
     if (a->head != 1 && a->head != 2) throw UsageError("ntk: --head must be 1 or 2");
     if (a->n <= 0) throw UsageError("ntk: --n must be positive");
+    if (!a->png.empty()) require_writable_output("ntk", "--png", a->png);
+    for (std::size_t i = 0; i < a->critics.size() && !a->csv.empty(); ++i)
+      require_writable_output("ntk", "--csv", csv_path(a->csv, i, a->critics.size()));
     const pretrain::Experience e = load_bags(a->bags, a->topic, 0, "");
     const auto idx = pretrain::probe_indices(e, a->n, a->shuffle);
     const nn::MatrixD x = pretrain::gather_rows<double>(e.state_action, idx);
@@ -302,15 +353,8 @@ void add_ntk(CLI::App& app) {
       } else {
         print_metrics_row(a->critics[i], m);
       }
-      if (!a->csv.empty()) {
-        std::string path = a->csv;
-        if (a->critics.size() > 1) {
-          const auto dot = path.rfind('.');
-          const std::string suffix = "_" + std::to_string(i + 1);
-          path = dot == std::string::npos ? path + suffix : path.insert(dot, suffix);
-        }
-        pretrain::write_kernel_csv(path, kernels.back());
-      }
+      if (!a->csv.empty())
+        pretrain::write_kernel_csv(csv_path(a->csv, i, a->critics.size()), kernels.back());
     }
     if (!a->png.empty()) tasks::write_png(a->png, pretrain::kernel_heatmap(kernels, a->cell));
     if (a->json) std::printf("%s\n", (out.size() == 1 ? out[0] : out).dump(2).c_str());

@@ -160,6 +160,7 @@ void add_render(CLI::App& app) {
   sub->add_option("--seed", args->seed, "Episode and policy seed");
   sub->callback([args] {
     auto task = make_task_or_usage_error(args->task, {});
+    require_writable_output("render", "--out", args->out);
     task->reset(args->seed);
     std::mt19937_64 policy_rng(args->seed ^ 0x9e3779b97f4a7c15ULL);
     Eigen::VectorXf action(task->action_dim());

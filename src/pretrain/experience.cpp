@@ -81,7 +81,8 @@ template nn::Matrix<double> gather_rows<double>(const nn::MatrixF&,
                                                 const std::vector<std::int64_t>&);
 
 std::int64_t collect_random(const CollectOptions& options,
-                            const std::function<void(const Transition&)>& sink) {
+                            const std::function<void(const Transition&)>& sink,
+                            const std::atomic<bool>* stop) {
   if (options.episodes <= 0) throw std::invalid_argument("collect: episodes must be positive");
   tasks::TaskOptions task_options;
   task_options.action_repeat = options.action_repeat;
@@ -90,7 +91,7 @@ std::int64_t collect_random(const CollectOptions& options,
   std::uniform_real_distribution<float> uniform(-1.f, 1.f);
   Eigen::VectorXf action(task->action_dim());
   std::int64_t count = 0;
-  for (int ep = 0; ep < options.episodes; ++ep) {
+  for (int ep = 0; ep < options.episodes && !(stop && stop->load()); ++ep) {
     // Per-episode seeds, so episode e is the same whatever came before it, and the same as
     // sim_node's episode e under random_agent with the same seed.
     task->reset(tasks::episode_seed(options.seed, std::uint64_t(ep)));

@@ -47,6 +47,8 @@ class TransitionBagWriter {
   std::int64_t count() const { return count_; }
 
  private:
+  void abandon();
+
   std::string path_, topic_;
   double dt_;
   std::int64_t count_ = 0;

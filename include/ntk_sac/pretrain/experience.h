@@ -3,6 +3,7 @@
 // episode. ROS-free: the bag library converts ntk_sac/Transition messages to and from these.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <random>
@@ -69,8 +70,10 @@ struct CollectOptions {
 /// Runs `episodes` episodes of a uniform random policy (a ~ U[-1, 1]^A) on a task of the tasks
 /// library and hands every transition to `sink` as it happens. Episode e starts from reset with a
 /// seed derived from (seed, e), so a run is reproducible. A step that makes the simulation
-/// unstable is dropped and ends its episode. Returns the number of transitions.
+/// unstable is dropped and ends its episode. Once *stop is set, no further episode is started,
+/// so what was collected is whole episodes. Returns the number of transitions.
 std::int64_t collect_random(const CollectOptions& options,
-                            const std::function<void(const Transition&)>& sink);
+                            const std::function<void(const Transition&)>& sink,
+                            const std::atomic<bool>* stop = nullptr);
 
 }  // namespace ntk_sac::pretrain
