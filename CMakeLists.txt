@@ -46,21 +46,50 @@ catkin_package(
 # ---------------------------------------------------------------------------------------------
 # The ROS-free core: one library per subsystem. Each depends only on those before it.
 # ---------------------------------------------------------------------------------------------
-include_directories(include)
-# The core libraries include no ROS header; the ROS include path is global only so that the bag
-# library and the nodes do not export it.
-include_directories(SYSTEM ${EIGEN3_INCLUDE_DIR} ${catkin_INCLUDE_DIRS})
 set(share_dir "${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}")
+
+# The package's own headers are on every target's path; ROS's only on those of the bag library,
+# the ROS nodes and what uses them (ntk_sac_ros_target), never on the core's. On Debian, ROS's headers are in
+# /usr/include, the compiler's own search path, so a narrower path alone would not keep them out:
+# the core also searches, first, a directory that shadows every header of the ROS packages we use
+# with an #error (made here, at configure time).
+set(ros_guard_dir "${CMAKE_CURRENT_BINARY_DIR}/ros_header_guard")
+file(REMOVE_RECURSE "${ros_guard_dir}")
+find_path(ros_headers_root ros/ros.h HINTS ${catkin_INCLUDE_DIRS})
+foreach(ros_package ros rosbag roscpp rosconsole xmlrpcpp std_msgs std_srvs sensor_msgs
+        geometry_msgs rosgraph_msgs tf2 tf2_msgs tf2_ros)
+  file(GLOB_RECURSE ros_headers RELATIVE "${ros_headers_root}"
+    "${ros_headers_root}/${ros_package}/*.h" "${ros_headers_root}/${ros_package}/*.hpp")
+  foreach(header ${ros_headers})
+    file(WRITE "${ros_guard_dir}/${header}"
+      "#error \"${header} is a ROS header: the core libraries (nn, tasks, sac, pretrain) are ROS-free\"\n")
+  endforeach()
+endforeach()
+
+include_directories(include)
+# ROS's include path is per target on purpose (the core must not see it), not global:
+#catkin_lint: ignore unused_catkin_include_dirs
+# A core target: ROS-free, checked by the compiler (see ros_guard_dir above).
+function(ntk_sac_core_target target)
+  target_include_directories(${target} BEFORE PRIVATE "${ros_guard_dir}")
+  target_include_directories(${target} SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
+endfunction()
+# A target that uses ROS's headers.
+function(ntk_sac_ros_target target)
+  target_include_directories(${target} SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+endfunction()
 
 # Neural networks: layers over one parameter buffer, optimisers, checkpoints.
 file(GLOB nn_sources CONFIGURE_DEPENDS src/nn/*.cpp)
 add_library(ntk_sac_nn ${nn_sources})
+ntk_sac_core_target(ntk_sac_nn)
 target_link_libraries(ntk_sac_nn PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
   ${CMAKE_DL_LIBS})
 
 # Tasks: DeepMind Control tasks in MuJoCo 2.2, headless rendering.
 file(GLOB tasks_sources CONFIGURE_DEPENDS src/tasks/*.cpp)
 add_library(ntk_sac_tasks ${tasks_sources})
+ntk_sac_core_target(ntk_sac_tasks)
 target_link_libraries(ntk_sac_tasks PUBLIC mujoco::mujoco ${EGL_LIBRARY} PNG::PNG)
 target_compile_definitions(ntk_sac_tasks PRIVATE
   NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
@@ -69,11 +98,13 @@ target_compile_definitions(ntk_sac_tasks PRIVATE
 # SAC: agent, replay buffer, in-process trainer.
 file(GLOB sac_sources CONFIGURE_DEPENDS src/sac/*.cpp)
 add_library(ntk_sac_sac ${sac_sources})
+ntk_sac_core_target(ntk_sac_sac)
 target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_nn ntk_sac_tasks yaml-cpp)
 
 # Pretraining (Algorithm 1) and the NTK toolkit.
 file(GLOB pretrain_sources CONFIGURE_DEPENDS src/pretrain/*.cpp)
 add_library(ntk_sac_pretrain ${pretrain_sources})
+ntk_sac_core_target(ntk_sac_pretrain)
 target_link_libraries(ntk_sac_pretrain PUBLIC ntk_sac_sac)
 target_compile_definitions(ntk_sac_pretrain PRIVATE
   NTK_SAC_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
@@ -84,12 +115,14 @@ target_compile_definitions(ntk_sac_pretrain PRIVATE
 # ---------------------------------------------------------------------------------------------
 file(GLOB bag_sources CONFIGURE_DEPENDS src/bag/*.cpp)
 add_library(ntk_sac_bag ${bag_sources})
+ntk_sac_ros_target(ntk_sac_bag)
 target_link_libraries(ntk_sac_bag PUBLIC ntk_sac_pretrain ${catkin_LIBRARIES})
 add_dependencies(ntk_sac_bag ${PROJECT_NAME}_generate_messages_cpp)
 
 # Heap-allocation counting for benchmarks, tests and `ntk_sac bench` (interposes malloc; an
 # object library so that the interposition is always linked in, never into the core libraries).
 add_library(ntk_sac_allocation_counter OBJECT src/support/allocation_counter.cpp)
+ntk_sac_core_target(ntk_sac_allocation_counter)
 
 # ---------------------------------------------------------------------------------------------
 # The `ntk_sac` command-line tool: the same core, in batch, without a ROS master.
@@ -97,14 +130,15 @@ add_library(ntk_sac_allocation_counter OBJECT src/support/allocation_counter.cpp
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(ntk_sac_cli ${cli_sources})
 set_target_properties(ntk_sac_cli PROPERTIES OUTPUT_NAME ntk_sac)
+ntk_sac_ros_target(ntk_sac_cli)
 target_link_libraries(ntk_sac_cli ntk_sac_bag ntk_sac_allocation_counter CLI11::CLI11)
-target_compile_definitions(ntk_sac_cli PRIVATE NTK_SAC_HAVE_BAG=1)
 
 # ---------------------------------------------------------------------------------------------
 # ROS nodes: wrapper classes in src/ros/ (ntk_sac_ros), five-line mains in src/nodes/.
 # ---------------------------------------------------------------------------------------------
 file(GLOB ros_sources CONFIGURE_DEPENDS src/ros/*.cpp)
 add_library(ntk_sac_ros ${ros_sources})
+ntk_sac_ros_target(ntk_sac_ros)
 target_link_libraries(ntk_sac_ros PUBLIC ntk_sac_bag)
 add_dependencies(ntk_sac_ros ${PROJECT_NAME}_generate_messages_cpp)
 
@@ -112,6 +146,7 @@ set(nodes agent_node experiment_node pretrain_node random_agent sim_node)
 foreach(node ${nodes})
   add_executable(ntk_sac_${node} src/nodes/${node}.cpp)
   set_target_properties(ntk_sac_${node} PROPERTIES OUTPUT_NAME ${node})
+  ntk_sac_ros_target(ntk_sac_${node})
   target_link_libraries(ntk_sac_${node} ntk_sac_ros)
 endforeach()
 
@@ -125,17 +160,27 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(test_${subsystem} ${test_sources}
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     target_include_directories(test_${subsystem} PRIVATE test)
+    if(subsystem STREQUAL "bag")
+      ntk_sac_ros_target(test_${subsystem})
+    else()
+      ntk_sac_core_target(test_${subsystem})
+    endif()
     target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
       ${GTEST_MAIN_LIBRARIES})
   endforeach()
   foreach(graph_test agent_node pipeline pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
+    ntk_sac_ros_target(rostest_${graph_test})
     foreach(node ${nodes})
       add_dependencies(rostest_${graph_test} ntk_sac_${node})
     endforeach()
   endforeach()
   add_dependencies(tests ntk_sac_cli)
+  # The built command-line tool as a user drives it: exit statuses, --json, presets, SIGINT.
+  add_test(NAME cli COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_cli.sh
+    $<TARGET_FILE:ntk_sac_cli>)
+  set_tests_properties(cli PROPERTIES TIMEOUT 300)
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)
@@ -143,6 +188,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(bench ${benchmarks})
     add_executable(${bench} EXCLUDE_FROM_ALL bench/${bench}.cpp)
     target_link_libraries(${bench} ntk_sac_bag ntk_sac_allocation_counter benchmark::benchmark)
+    ntk_sac_ros_target(${bench})
     add_dependencies(benchmarks ${bench})
   endforeach()
   # Installed only if built (`make benchmarks`).
@@ -164,7 +210,9 @@ endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_pytorch.py scripts/pytorch_sac_agent.py
+  bench/pytorch_encoder.py bench/pytorch_sac_update.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/install_deps.sh
-  scripts/print_curves.sh scripts/setup.sh scripts/test.sh
+install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/experiment_ros.sh
+  scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh scripts/test.sh
+  bench/compare_pytorch.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
