@@ -1,6 +1,5 @@
 // SAC update step (critic, actor, temperature, target) on a fixed batch, as
-// ../shared/bench/pytorch_sac_update.py times PyTorch's; compare side by side in one run:
-//   bench_sac --benchmark_filter=Update; pytorch_anchor.sh 1024 1024 2; pytorch_anchor.sh 256 256 1
+// bench/pytorch_sac_update.py times PyTorch's; bench/compare_pytorch.sh runs both side by side.
 // Shapes are walker's (obs 24, action 6). Counters: heap allocations per iteration (must be 0).
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>

@@ -1,7 +1,8 @@
 // Environment cost against its physics: for every task, agent steps/s of Task::step next to the
 // raw rate of the same model doing the same mj_step substeps with the same kind of controls, and
 // 84x84 rendering FPS. Ends with a summary table (ratio = env step time / raw substeps time; the
-// issue's target is <= 1.1), from CPU time per iteration. Resets are excluded from both timings.
+// target is <= 1.1: the task layer costs at most 10% over its physics), from CPU time per
+// iteration. Resets are excluded from both timings.
 //   bench_tasks [--benchmark_filter=cartpole] [--benchmark_repetitions=3]  (medians are used)
 #include <benchmark/benchmark.h>
 
