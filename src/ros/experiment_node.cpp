@@ -179,32 +179,41 @@ bool ExperimentNode::wait_gone(const std::vector<std::string>& services) {
 }
 
 void ExperimentNode::run() {
-  std::ofstream summary;
-  bool ok = false;
-  const auto finish = [&] {
-    ROS_INFO("experiment: %s; summary in %s/summary.yaml", ok ? "done" : "FAILED",
-             run_dir_.c_str());
-    ros::requestShutdown();
-  };
-  summary.open(fs::path(run_dir_) / "summary.yaml");
-  if (!wait_collection()) return finish();
-  ros::WallDuration(1.0).sleep();  // the last transitions reach the pretraining buffer and bag
-  summary << "collect:\n  steps: " << collected_steps_ << "\n";
-  if (stop_recorders_) {
-    const std::string bag = stop_recorder(collect_ns_ + "/record", run_dir_, "experience");
-    if (bag.empty()) return finish();
-    summary << "  bag: " << bag << "\n";
-  }
-  summary << std::flush;
+  std::ofstream summary(fs::path(run_dir_) / "summary.yaml");
+  const bool ok = run_steps(summary);
+  if (ok) summary << "done: true\n" << std::flush;
+  ROS_INFO("experiment: %s; summary in %s/summary.yaml", ok ? "done" : "FAILED", run_dir_.c_str());
+  ros::requestShutdown();
+}
 
+bool ExperimentNode::run_steps(std::ofstream& summary) {
+  if (!collect(summary)) return false;
   std::string critic_init;
   try {
     critic_init = write_initial_critic();
   } catch (const std::exception& e) {
     ROS_ERROR("experiment: cannot write the initial critic: %s", e.what());
-    return finish();
+    return false;
   }
+  std::string pretrained;
+  if (!pretrain(summary, critic_init, pretrained)) return false;
+  return train(summary, pretrained, critic_init);
+}
 
+bool ExperimentNode::collect(std::ofstream& summary) {
+  if (!wait_collection()) return false;
+  ros::WallDuration(1.0).sleep();  // the last transitions reach the pretraining buffer and bag
+  summary << "collect:\n  steps: " << collected_steps_ << "\n";
+  if (stop_recorders_) {
+    const std::string bag = stop_recorder(collect_ns_ + "/record", run_dir_, "experience");
+    if (bag.empty()) return false;
+    summary << "  bag: " << bag << "\n";
+  }
+  summary << std::flush;
+  return true;
+}
+
+ntk_sac::PretrainCritic ExperimentNode::pretrain_request(const std::string& critic_init) {
   ntk_sac::PretrainCritic pretrain;
   auto& r = pretrain.request;
   r.task = param(pnh_, "task", std::string());
@@ -219,11 +228,17 @@ void ExperimentNode::run() {
   r.seed = static_cast<std::uint64_t>(param(pnh_, "seed", 0));
   r.output = (fs::path(run_dir_) / "pretrained_critic.safetensors").string();
   r.heatmap = (fs::path(run_dir_) / "ntk_before_after.png").string();
+  return pretrain;
+}
+
+bool ExperimentNode::pretrain(std::ofstream& summary, const std::string& critic_init,
+                              std::string& checkpoint) {
+  ntk_sac::PretrainCritic pretrain = pretrain_request(critic_init);
   const std::string service = nh_.resolveName(pretrain_service_);
   if (!ros::service::waitForService(service, ros::Duration(60)) ||
       !ros::service::call(service, pretrain)) {
     ROS_ERROR("experiment: %s could not be called", service.c_str());
-    return finish();
+    return false;
   }
   const auto& p = pretrain.response;
   summary << "pretrain:\n  success: " << (p.success ? "true" : "false") << "\n  message: \""
@@ -234,33 +249,40 @@ void ExperimentNode::run() {
   summary << std::flush;
   if (!p.success) {
     ROS_ERROR("experiment: pretraining failed: %s", p.message.c_str());
-    return finish();
+    return false;
   }
   ROS_INFO(
       "experiment: pretrained critic %s (NTK diagonal/off-diagonal ratio %.3g -> %.3g), "
       "heatmaps %s",
       p.checkpoint.c_str(), p.before.ratio, p.after.ratio, p.heatmap.c_str());
+  checkpoint = p.checkpoint;
+  return true;
+}
 
+bool ExperimentNode::train(std::ofstream& summary, const std::string& pretrained,
+                           const std::string& critic_init) {
   // The two runs: the pretrained critic, and the same critic before pretraining.
   const std::string load_pre = nh_.resolveName(pretrained_ns_ + "/agent/load_critic");
   const std::string load_rnd = nh_.resolveName(random_ns_ + "/agent/load_critic");
   for (const auto& [srv, path] :
-       {std::make_pair(load_pre, p.checkpoint), std::make_pair(load_rnd, critic_init)}) {
+       {std::make_pair(load_pre, pretrained), std::make_pair(load_rnd, critic_init)}) {
     ntk_sac::LoadCritic load;
     load.request.path = path;
     if (!ros::service::waitForService(srv, ros::Duration(60)) || !ros::service::call(srv, load) ||
         !load.response.success) {
       ROS_ERROR("experiment: %s failed: %s", srv.c_str(), load.response.message.c_str());
-      return finish();
+      return false;
     }
   }
   ROS_INFO("experiment: training from the pretrained critic and from its initialisation");
   const ros::WallTime t0 = ros::WallTime::now();
-  if (!wait_gone({load_pre, load_rnd})) return finish();
+  if (!wait_gone({load_pre, load_rnd})) return false;
   const double wall = (ros::WallTime::now() - t0).toSec();
-  const std::string pre_dir = param(pnh_, "pretrained_dir", run_dir_ + "/sac_pretrained");
-  const std::string rnd_dir = param(pnh_, "random_dir", run_dir_ + "/sac_random");
-  summary << "train:\n  wall_time: " << wall << "\n  pretrained_critic_init: " << p.checkpoint
+  std::string pre_dir = param(pnh_, "pretrained_dir", std::string());
+  std::string rnd_dir = param(pnh_, "random_dir", std::string());
+  if (pre_dir.empty()) pre_dir = run_dir_ + "/sac_pretrained";
+  if (rnd_dir.empty()) rnd_dir = run_dir_ + "/sac_random";
+  summary << "train:\n  wall_time: " << wall << "\n  pretrained_critic_init: " << pretrained
           << "\n  random_critic_init: " << critic_init << "\n  pretrained_last_eval: \""
           << last_line(pre_dir + "/eval.csv") << "\"\n  random_last_eval: \""
           << last_line(rnd_dir + "/eval.csv") << "\"\n";
@@ -269,9 +291,7 @@ void ExperimentNode::run() {
     const std::string rnd_bag = stop_recorder(random_ns_ + "/record", rnd_dir, "stats");
     summary << "  pretrained_bag: " << pre_bag << "\n  random_bag: " << rnd_bag << "\n";
   }
-  summary << "done: true\n" << std::flush;
-  ok = true;
-  finish();
+  return true;
 }
 
 }  // namespace ntk_sac::ros_nodes

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -22,7 +23,11 @@
 #include "ntk_sac/EpisodeStats.h"
 #include "ntk_sac/TrainStats.h"
 #include "ntk_sac/Transition.h"
+#include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/safetensors.h"
+#include "ntk_sac/pretrain/critic_io.h"
+#include "ntk_sac/pretrain/experience.h"
+#include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/tasks/image.h"
 
 namespace fs = std::filesystem;
@@ -35,6 +40,11 @@ std::string read(const fs::path& p) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 std::size_t count_lines(const fs::path& p) {
@@ -173,12 +183,26 @@ TEST(Pipeline, RunsEndToEnd) {
   expect_same_parameters(init, dir / "sac_random" / "critic_init.safetensors");
   expect_same_parameters(pretrained, dir / "sac_pretrained" / "critic_init.safetensors");
 
-  // The NTK heatmaps before | after: two square panels side by side and a colour bar.
+  // The NTK heatmaps before | after: byte for byte the PNG `ntk_sac ntk --critic critic_init
+  // --critic pretrained --bag <experience> --n 64 --png` draws (64: pretrain_node's probe_n).
   const fs::path png = dir / "ntk_before_after.png";
   EXPECT_EQ(s["pretrain"]["heatmap"].as<std::string>(), png.string());
   ASSERT_TRUE(fs::is_regular_file(png));
-  const ntk_sac::tasks::Image image = ntk_sac::tasks::read_png(png.string());
-  EXPECT_GT(image.width, 2 * image.height - image.height / 2) << "two panels side by side";
+  {
+    ntk_sac::bag::ReadOptions any_topic;
+    any_topic.topic.clear();
+    const auto e =
+        ntk_sac::bag::read_experience({s["collect"]["bag"].as<std::string>()}, any_topic);
+    const auto x = ntk_sac::pretrain::gather_rows<double>(
+        e.state_action, ntk_sac::pretrain::probe_indices(e, 64, -1));
+    auto before = ntk_sac::pretrain::load_critic<double>(init.string());
+    auto after = ntk_sac::pretrain::load_critic<double>(pretrained.string());
+    const fs::path want = dir / "ntk_before_after_from_files.png";
+    ntk_sac::tasks::write_png(
+        want.string(), ntk_sac::pretrain::kernel_heatmap({ntk_sac::pretrain::ntk(before.q[0], x),
+                                                          ntk_sac::pretrain::ntk(after.q[0], x)}));
+    EXPECT_EQ(read_bytes(png), read_bytes(want));
+  }
 
   // Every bag is closed (experiment_node stopped the recorders) and readable by rosbag.
   const std::string experience = s["collect"]["bag"].as<std::string>();

@@ -12,8 +12,8 @@
 //      same initialisation;
 //   5. waits until both have finished (their services disappear), stops their stats recorders,
 //      writes <run_dir>/summary.yaml and shuts the launch down (it is required="true").
-// The sequence runs on its own thread; the node's spinner stays free. Parameters: the
-// experiment_node block of launch/experiment.launch.
+// The sequence runs on its own thread; the node's spinner stays free. Parameters:
+// config/experiment.yaml (every key documented; experiment.launch sets some of them).
 #pragma once
 
 #include <ros/ros.h>
@@ -21,9 +21,12 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "ntk_sac/PretrainCritic.h"
 
 namespace ntk_sac::ros_nodes {
 
@@ -34,6 +37,12 @@ class ExperimentNode {
 
  private:
   void run();
+  bool run_steps(std::ofstream& summary);  ///< steps 1-5; false at the first that fails
+  bool collect(std::ofstream& summary);
+  ntk_sac::PretrainCritic pretrain_request(const std::string& critic_init);
+  /// Pretrains from critic_init; `checkpoint` is the pretrained critic.
+  bool pretrain(std::ofstream& summary, const std::string& critic_init, std::string& checkpoint);
+  bool train(std::ofstream& summary, const std::string& pretrained, const std::string& critic_init);
   bool wait_collection();
   bool wait_gone(const std::vector<std::string>& services);
   /// Stops the rosbag record node `node` and waits until its bag (`prefix`*.bag in `dir`) is

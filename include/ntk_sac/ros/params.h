@@ -81,17 +81,12 @@ inline void require(bool ok, const ros::NodeHandle& pnh, const std::string& name
 /// Runs a node's wrapper class: constructs it (reporting a construction error as ROS_FATAL and
 /// exit code 1) and spins. The body of every main() in src/nodes/.
 template <typename Node>
-int run_node(int argc, char** argv, const char* name, int threads = 1) {
+int run_node(int argc, char** argv, const char* name) {
   ros::init(argc, argv, name);
   try {
     ros::NodeHandle nh, pnh("~");
     Node node(nh, pnh);
-    if (threads <= 1) {
-      ros::spin();
-    } else {
-      ros::MultiThreadedSpinner spinner(threads);
-      spinner.spin();
-    }
+    ros::spin();
   } catch (const std::exception& e) {
     ROS_FATAL("%s: %s", name, e.what());
     std::fprintf(stderr, "%s: %s\n", name, e.what());
