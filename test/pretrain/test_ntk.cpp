@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/QR>
+#include <algorithm>
 #include <random>
 
 #include "ntk_sac/nn/mlp.h"
@@ -130,7 +131,7 @@ TEST(NtkMetrics, EffectiveRankOfKnownSpectrum) {
   EXPECT_EQ(ntk_metrics(k, 0.99, 0.0001).effective_rank, 4);
 }
 
-TEST(Heatmap, ViridisEndpointsAndPanelLayout) {
+TEST(Heatmap, ViridisEndpointsAndBrightnessRises) {
   unsigned char lo[3], hi[3];
   viridis(0, lo);
   viridis(1, hi);
@@ -141,13 +142,75 @@ TEST(Heatmap, ViridisEndpointsAndPanelLayout) {
   EXPECT_NEAR(hi[0], 253, 4);
   EXPECT_NEAR(hi[1], 231, 4);
   EXPECT_NEAR(hi[2], 37, 8);
-  const auto img = kernel_heatmap({nn::MatrixD::Identity(4, 4), nn::MatrixD::Ones(4, 4)}, 3);
-  EXPECT_EQ(img.height, 4 * 3 + 2 * 12);
-  EXPECT_EQ(img.width, 12 + 2 * (12 + 12) + 18 + 12);
-  // Diagonal cell of the identity panel is the top colour, an off-diagonal one the bottom.
-  auto px = [&](int x, int y) { return &img.rgb[(std::size_t(y) * img.width + x) * 3]; };
-  EXPECT_EQ(px(12, 12)[1], hi[1]);
-  EXPECT_EQ(px(12 + 3, 12)[1], lo[1]);
+  // Viridis is designed so that lightness rises monotonically from 0 to 1.
+  double previous = -1;
+  for (int i = 0; i <= 20; ++i) {
+    unsigned char c[3];
+    viridis(i / 20.0, c);
+    const double luma = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    EXPECT_GT(luma, previous) << "t = " << i / 20.0;
+    previous = luma;
+  }
+}
+
+// The pixels where two heatmaps differ: their bounding box and count.
+struct Difference {
+  int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
+  int pixels = 0;
+};
+
+Difference difference(const tasks::Image& a, const tasks::Image& b) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  Difference d;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      const std::size_t i = (std::size_t(y) * a.width + x) * 3;
+      if (std::equal(&a.rgb[i], &a.rgb[i] + 3, &b.rgb[i])) continue;
+      ++d.pixels;
+      d.x0 = std::min(d.x0, x);
+      d.y0 = std::min(d.y0, y);
+      d.x1 = std::max(d.x1, x);
+      d.y1 = std::max(d.y1, y);
+    }
+  return d;
+}
+
+TEST(Heatmap, PanelsSideBySideOneBlockPerEntryEachOnItsOwnScale) {
+  const int n = 4, cell = 3;
+  const nn::MatrixD identity = nn::MatrixD::Identity(n, n);
+  nn::MatrixD swapped = identity;  // rows 0 and 1 swapped: entries (0..1, 0..1) change
+  swapped.row(0).swap(swapped.row(1));
+  const auto both = kernel_heatmap({identity, identity}, cell);
+  // Changing the top-left 2 x 2 entries of one kernel changes a 2 cell x 2 cell block of pixels,
+  // and nothing else: one block of cell x cell pixels per entry.
+  const Difference first = difference(both, kernel_heatmap({swapped, identity}, cell));
+  const Difference second = difference(both, kernel_heatmap({identity, swapped}, cell));
+  for (const Difference& d : {first, second}) {
+    EXPECT_EQ(d.pixels, (2 * cell) * (2 * cell));
+    EXPECT_EQ(d.x1 - d.x0 + 1, 2 * cell);
+    EXPECT_EQ(d.y1 - d.y0 + 1, 2 * cell);
+  }
+  // Side by side, in order, without overlap: the same rows, the second panel right of the first.
+  EXPECT_EQ(first.y0, second.y0);
+  EXPECT_GE(second.x0, first.x0 + n * cell);
+  // Entry (0, 0) of the identity is its maximum (the top colour), (0, 1) its minimum.
+  unsigned char lo[3], hi[3];
+  viridis(0, lo);
+  viridis(1, hi);
+  auto px = [](const tasks::Image& img, int x, int y) {
+    return &img.rgb[(std::size_t(y) * img.width + x) * 3];
+  };
+  EXPECT_TRUE(std::equal(hi, hi + 3, px(both, first.x0, first.y0)));
+  EXPECT_TRUE(std::equal(lo, lo + 3, px(both, first.x0 + cell, first.y0)));
+  // Each panel on its own scale: 5 I is drawn as I is.
+  const auto scaled = kernel_heatmap({identity, 5 * identity}, cell);
+  for (int y = 0; y < n * cell; ++y)
+    for (int x = 0; x < n * cell; ++x)
+      ASSERT_TRUE(std::equal(px(scaled, first.x0 + x, first.y0 + y),
+                             px(scaled, first.x0 + x, first.y0 + y) + 3,
+                             px(scaled, second.x0 + x, second.y0 + y)))
+          << x << ", " << y;
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // The pixel replay buffer: frame stacks at episode starts, wrap-around, sampling, bad use.
 #include <gtest/gtest.h>
+#include <malloc.h>
 
 #include <set>
 #include <vector>
@@ -106,12 +107,18 @@ TEST(FrameReplayBuffer, SamplingIsSeeded) {
 }
 
 TEST(FrameReplayBuffer, StoresEachFrameOnce) {
-  // 84 x 84 RGB, 6 actions: one frame and its transition's scalars, against SAC-AE's two stacks
-  // of 3 frames per transition.
-  FrameReplayBuffer buffer({3, 84, 84}, 3, 6, 1000);
+  // 84 x 84 RGB stacked 3 deep, 6 actions. SAC-AE's buffer keeps two uint8 stacks of 3 frames per
+  // transition (obs and next_obs); one frame per transition is a sixth of that.
+  const int capacity = 1000;
+  const double two_stacks = double(capacity) * 2 * 9 * 84 * 84;
+  const struct mallinfo2 before = mallinfo2();
+  FrameReplayBuffer buffer({3, 84, 84}, 3, 6, capacity);
+  const struct mallinfo2 after = mallinfo2();
+  const double allocated =
+      double((after.uordblks + after.hblkhd) - (before.uordblks + before.hblkhd));
+  EXPECT_LT(allocated, two_stacks / 5);
+  EXPECT_GE(allocated, double(capacity) * 3 * 84 * 84);  // every frame is kept
   EXPECT_EQ(buffer.observation_size(), 9 * 84 * 84);
-  EXPECT_EQ(buffer.bytes_per_frame(), std::size_t(3 * 84 * 84 + 4 * (6 + 2) + 8 + 1));
-  EXPECT_LT(5 * buffer.bytes_per_frame(), std::size_t(2 * 9 * 84 * 84));  // ~6x less
 }
 
 TEST(FrameReplayBuffer, BadUseIsAnError) {

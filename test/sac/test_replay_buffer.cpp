@@ -1,8 +1,10 @@
 // Replay buffer: one stored observation per step, wrap-around, exact capacity, seeded uniform
 // sampling, memory per transition, and checkpoint round trip.
 #include <gtest/gtest.h>
+#include <malloc.h>
 
 #include <map>
+#include <vector>
 
 #include "ntk_sac/sac/replay_buffer.h"
 
@@ -26,15 +28,39 @@ void expect_consistent(const float* obs, const float* action, float reward, cons
   EXPECT_EQ(reward, -obs[1]);
 }
 
+// Heap bytes in use, as glibc's allocator counts them (large blocks are mmapped).
+std::size_t heap_bytes() {
+  const struct mallinfo2 m = mallinfo2();
+  return m.uordblks + m.hblkhd;
+}
+
 TEST(ReplayBuffer, StoresEachObservationOnce) {
-  ReplayBuffer rb(2, 1, 100, 10);
-  EXPECT_EQ(rb.entry_capacity(), 100 + 10 + 2);
-  EXPECT_EQ(rb.bytes_per_entry(), 4u * (2 + 1 + 2) + 1);
-  add_episode(rb, 0, 10);
-  EXPECT_EQ(rb.size(), 10);
-  EXPECT_EQ(rb.used_bytes(), 11 * rb.bytes_per_entry());  // 10 steps + final observation
-  add_episode(rb, 1, 10);
-  EXPECT_EQ(rb.used_bytes(), 22 * rb.bytes_per_entry());
+  // pytorch_sac's buffer keeps obs and next_obs per transition: 2 obs_dim + action + 2 floats.
+  const int obs_dim = 50, action_dim = 1, capacity = 20000, length = 1000;
+  const double two_copies = 4.0 * capacity * (2 * obs_dim + action_dim + 2);
+  std::vector<float> obs(obs_dim), next(obs_dim), action(action_dim, 0.5f);
+  const std::size_t before = heap_bytes();
+  ReplayBuffer rb(obs_dim, action_dim, capacity, length);
+  // Full (past its capacity), so that whatever it allocates on the way is counted.
+  for (int t = 0; t < capacity + 2 * length; ++t) {
+    for (int i = 0; i < obs_dim; ++i) obs[std::size_t(i)] = float(t * 100 + i);
+    for (int i = 0; i < obs_dim; ++i) next[std::size_t(i)] = float((t + 1) * 100 + i);
+    rb.add(obs.data(), action.data(), float(t), next.data(), 1.f);
+  }
+  const double allocated = double(heap_bytes() - before);
+  // One copy of each observation (plus one per episode boundary) is about half of that.
+  EXPECT_LT(allocated, 0.55 * two_copies);
+  EXPECT_GE(allocated, 4.0 * capacity * (obs_dim + action_dim + 1));
+  // And every transition reads back whole: next_obs of step t is what was given for it.
+  std::vector<float> o(obs_dim), n(obs_dim), a(action_dim);
+  float reward, not_done;
+  for (int i = 0; i < rb.size(); i += 97) {
+    rb.transition(i, o.data(), a.data(), &reward, n.data(), &not_done);
+    for (int k = 0; k < obs_dim; ++k) {
+      ASSERT_EQ(o[std::size_t(k)], reward * 100 + float(k)) << i;
+      ASSERT_EQ(n[std::size_t(k)], (reward + 1) * 100 + float(k)) << i;
+    }
+  }
 }
 
 TEST(ReplayBuffer, WrapAroundKeepsTheNewestCapacityTransitions) {

@@ -3,8 +3,10 @@
 // the agent's gradients against central finite differences of those losses.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "ntk_sac/sac/agent.h"
 
@@ -296,25 +298,51 @@ TEST(SacConfig, DefaultsArePytorchSacs) {
             nn::VectorF(agent.critic_target().parameters()));
 }
 
+// Kolmogorov-Smirnov distance of the samples from U[-1, 1].
+double ks_distance_from_uniform(std::vector<double> x) {
+  std::sort(x.begin(), x.end());
+  const double n = double(x.size());
+  double d = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double f = (x[i] + 1) / 2;  // the uniform CDF
+    d = std::max({d, f - double(i) / n, double(i + 1) / n - f});
+  }
+  return d;
+}
+
 TEST(SacAgent, SeedStepsAreUniformAndUpdatesWaitForThem) {
   SacConfig c;
   c.hidden = {8};
   c.batch_size = 4;
   c.replay_capacity = 100;
-  c.num_seed_steps = 10;
+  c.num_seed_steps = 2000;
   SacAgent agent(3, 2, c, 1, 10);
   float obs[3] = {0.1f, 0.2f, 0.3f}, action[2];
-  double sum = 0;
-  for (int s = 0; s < 10; ++s) {
+  std::vector<double> dims[2];
+  for (int s = 0; s < c.num_seed_steps; ++s) {
     agent.explore(obs, s, action);
-    for (float a : action) {
-      EXPECT_LE(std::abs(a), 1.f);
-      sum += a;
-    }
+    for (int j = 0; j < 2; ++j) dims[j].push_back(action[j]);
     agent.observe(obs, action, 1.f, obs, false);
-    EXPECT_FALSE(agent.update(s));
+    ASSERT_FALSE(agent.update(s)) << "an update during seed step " << s;
   }
-  EXPECT_TRUE(agent.update(10));
+  EXPECT_TRUE(agent.update(c.num_seed_steps));
+  // The same observation every step, yet the actions are U[-1, 1] in each dimension: KS distance
+  // under the 0.1% critical value 1.95 / sqrt(n) (a policy's actions would be far from it).
+  const double critical = 1.95 / std::sqrt(double(c.num_seed_steps));
+  for (int j = 0; j < 2; ++j) {
+    const double d = ks_distance_from_uniform(dims[j]);
+    EXPECT_LT(d, critical) << "dimension " << j;
+    EXPECT_GE(*std::min_element(dims[j].begin(), dims[j].end()), -1.0);
+    EXPECT_LE(*std::max_element(dims[j].begin(), dims[j].end()), 1.0);
+  }
+  // And the two dimensions independent: their correlation within 4 standard errors of 0.
+  double sxy = 0, sxx = 0, syy = 0;
+  for (int s = 0; s < c.num_seed_steps; ++s) {
+    sxy += dims[0][std::size_t(s)] * dims[1][std::size_t(s)];
+    sxx += dims[0][std::size_t(s)] * dims[0][std::size_t(s)];
+    syy += dims[1][std::size_t(s)] * dims[1][std::size_t(s)];
+  }
+  EXPECT_LT(std::abs(sxy / std::sqrt(sxx * syy)), 4 / std::sqrt(double(c.num_seed_steps)));
   // Deterministic actions are tanh(mu) and do not consume randomness.
   float a1[2], a2[2];
   agent.act(obs, true, a1);
