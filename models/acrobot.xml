@@ -1,4 +1,4 @@
-<!-- Acrobot (DeepMind Control acrobot equivalent), written from facts.md section 3.
+<!-- Acrobot (DeepMind Control acrobot equivalent), written from dm_control's suite/acrobot.xml.
      Two 1 kg links hanging from z = 2, only the elbow actuated; the target is at z = 4. -->
 <mujoco model="acrobot">
   <option timestep="0.01" integrator="RK4">

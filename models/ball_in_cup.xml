@@ -1,4 +1,4 @@
-<!-- Ball in cup (DeepMind Control ball_in_cup equivalent), written from facts.md section 3.
+<!-- Ball in cup (DeepMind Control ball_in_cup equivalent), written from dm_control's suite/ball_in_cup.xml.
      A cup on sprung x/z slides and a ball tied to it by a 0.3 m string (a limited spatial tendon).
      The ball's body is at the world origin, so its slide positions are world coordinates. -->
 <mujoco model="ball_in_cup">

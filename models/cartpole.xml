@@ -1,4 +1,4 @@
-<!-- Cart-pole (DeepMind Control cartpole equivalent), written from facts.md section 3.
+<!-- Cart-pole (DeepMind Control cartpole equivalent), written from dm_control's suite/cartpole.xml.
      theta = 0 is the pole upright; the cart slides along x at z = 1. -->
 <mujoco model="cartpole">
   <option timestep="0.01" integrator="RK4">

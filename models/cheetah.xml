@@ -1,5 +1,5 @@
 <!-- Planar half-cheetah of DeepMind Control's cheetah domain, written for ntk_sac from the figures
-     in docs (facts.md section 3): 14 kg total, 6 stiff, damped leg hinges on a free planar root. -->
+     in dm_control's suite/cheetah.xml: 14 kg total, 6 stiff, damped leg hinges on a free planar root. -->
 <mujoco model="cheetah">
   <compiler angle="degree" settotalmass="14"/>
   <option timestep="0.01"/>

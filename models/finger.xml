@@ -1,4 +1,4 @@
-<!-- Finger (DeepMind Control finger equivalent), written from facts.md section 3.
+<!-- Finger (DeepMind Control finger equivalent), written from dm_control's suite/finger.xml.
      A two-link planar finger flicks a free spinner (a hinged body with a tip site 0.13 m out).
      No gravity. Sensors carry every observation. -->
 <mujoco model="finger">

@@ -1,5 +1,5 @@
 <!-- Planar one-legged hopper of DeepMind Control's hopper domain, written for ntk_sac from the
-     figures in facts.md section 3. Touch sites at toe and heel feed the touch observation. -->
+     figures in dm_control's suite/hopper.xml. Touch sites at toe and heel feed the touch observation. -->
 <mujoco model="hopper">
   <compiler angle="degree"/>
   <option timestep="0.005"/>

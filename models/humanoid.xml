@@ -1,5 +1,5 @@
 <!-- 3D humanoid of DeepMind Control's humanoid domain (21 hinges on a free root), written for
-     ntk_sac from the figures in facts.md section 3: DMC's bodies, joints, ranges (left hip_y
+     ntk_sac from the figures in dm_control's suite/humanoid.xml: DMC's bodies, joints, ranges (left hip_y
      [-120, 20]), classes and gears. Only the sensor the task reads is declared: DMC's touch,
      force-torque and IMU sensors feed no observation and would only cost time. -->
 <mujoco model="humanoid">

@@ -1,4 +1,4 @@
-<!-- Pendulum (DeepMind Control pendulum equivalent), written from facts.md section 3.
+<!-- Pendulum (DeepMind Control pendulum equivalent), written from dm_control's suite/pendulum.xml.
      A massless 0.5 m rod with a 1 kg ball; theta = 0 is upright. Torque 1 < m g l = 4.9. -->
 <mujoco model="pendulum">
   <option timestep="0.02">

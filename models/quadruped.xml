@@ -1,5 +1,5 @@
 <!-- Quadruped of DeepMind Control's quadruped domain, written for ntk_sac from the figures in
-     facts.md section 3, with what the walk/run tasks strip (walls, ball, terrain, rangefinders)
+     dm_control's suite/quadruped.xml, with what the walk/run tasks strip (walls, ball, terrain, rangefinders)
      left out. Each leg: yaw, pitch, knee, ankle hinges; the coupling tendon is held fixed by an
      equality, and lift/extend tendons are driven by filtered position servos.
      -->

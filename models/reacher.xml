@@ -1,4 +1,4 @@
-<!-- Reacher (DeepMind Control reacher equivalent), written from facts.md section 3.
+<!-- Reacher (DeepMind Control reacher equivalent), written from dm_control's suite/reacher.xml.
      A planar two-link arm seen from above; the target geom is moved and resized every episode. -->
 <mujoco model="reacher">
   <option timestep="0.02">

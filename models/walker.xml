@@ -1,5 +1,5 @@
 <!-- Planar biped of DeepMind Control's walker domain, written for ntk_sac from the figures in
-     facts.md section 3. Legs collide with the floor only (contype 1, conaffinity 0). -->
+     dm_control's suite/walker.xml. Legs collide with the floor only (contype 1, conaffinity 0). -->
 <mujoco model="walker">
   <compiler angle="degree"/>
   <option timestep="0.0025"/>

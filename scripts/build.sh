@@ -12,7 +12,7 @@ mkdir -p "$ws/src"
 # ntk_sac/build/ws/...), and `roslaunch ntk_sac x.launch`, whose search walks the package
 # following links, would stop with "multiple files named [x.launch]".
 pkg=$ws/src/ntk_sac
-if [ -L "$pkg" ]; then rm "$pkg"; fi  # a workspace made by an earlier version of this script
+if [ -L "$pkg" ]; then rm "$pkg"; fi  # a package that is one link to the repository: see above
 mkdir -p "$pkg"
 for entry in "$repo"/* "$repo"/.clang-format; do
   case "$(basename "$entry")" in build | runs) continue ;; esac

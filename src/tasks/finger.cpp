@@ -32,7 +32,7 @@ class Finger : public Task {
         cap_(geom("cap1")) {
     if (spin()) {
       // As dm_control's Spin task: hide target and tip, and lower the spinner's damping so that
-      // 15 rad/s is reachable (not listed in facts.md; see the report).
+      // 15 rad/s is reachable (dm_control/suite/finger.py, Spin).
       model_->site_rgba[4 * target_site_ + 3] = 0;
       model_->site_rgba[4 * site("tip") + 3] = 0;
       model_->dof_damping[hinge_dof_] = 0.03;

@@ -1,4 +1,5 @@
-// dm_control's rewards.tolerance(), written from its documented formulas (facts.md, section 2).
+// dm_control's rewards.tolerance(), written from its documented formulas
+// (dm_control/utils/rewards.py).
 #include "ntk_sac/tasks/tolerance.h"
 
 #include <cmath>

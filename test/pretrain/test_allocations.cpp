@@ -1,5 +1,5 @@
-// The pretraining step allocates nothing after its first call (issue 5's speed brief: hot loops
-// allocate nothing after warm-up). Every malloc of the process is counted
+// The pretraining step allocates nothing after its first call (as every hot loop of the project:
+// nothing allocated after warm-up). Every malloc of the process is counted
 // (ntk_sac_allocation_counter), Eigen's included.
 #include <gtest/gtest.h>
 

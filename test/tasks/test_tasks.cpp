@@ -23,7 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Documented figures (issue 3, facts.md section 2) per domain.
+// Dimensions and timing of each domain as dm_control's suite defines them (suite/*.py).
 struct Expected {
   int obs_dim, action_dim;
   double control_timestep;
@@ -249,7 +249,8 @@ TEST(ActionRepeat, SumsRewardsAndShortensTheEpisode) {
   EXPECT_EQ(three->control_step_count(), 1000);
 }
 
-// The smooth cartpole reward of facts.md, recomputed from the state after every step.
+// The smooth cartpole reward of dm_control's suite/cartpole.py, recomputed from the state after
+// every step.
 TEST(Rewards, CartpoleMatchesItsFormula) {
   for (const char* name : {"cartpole_swingup", "cartpole_balance"}) {
     auto task = make_task(name);

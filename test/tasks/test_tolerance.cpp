@@ -1,4 +1,4 @@
-// tolerance() against the formulas of facts.md, recomputed here independently.
+// tolerance() against dm_control's formulas (utils/rewards.py), recomputed here independently.
 #include <gtest/gtest.h>
 
 #include <cmath>

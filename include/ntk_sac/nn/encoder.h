@@ -1,7 +1,7 @@
-// The pixel encoder of SAC-AE and DrQ (facts.md section 4): 3x3 convolutions with 32 filters,
-// strides 2, 1, 1, 1, each followed by ReLU, then Linear to 50 features, LayerNorm and tanh. Its
-// parameters are named as SAC-AE's PixelEncoder (convs.0-3, fc, ln), so a checkpoint of it loads
-// into that module with load_state_dict. Pixels go in scaled to [0, 1] (obs / 255).
+// The pixel encoder of SAC-AE and DrQ (pytorch_sac_ae's encoder.py): 3x3 convolutions with 32
+// filters, strides 2, 1, 1, 1, each followed by ReLU, then Linear to 50 features, LayerNorm and
+// tanh. Its parameters are named as SAC-AE's PixelEncoder (convs.0-3, fc, ln), so a checkpoint of
+// it loads into that module with load_state_dict. Pixels go in scaled to [0, 1] (obs / 255).
 #pragma once
 
 #include <vector>

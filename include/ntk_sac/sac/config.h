@@ -1,5 +1,5 @@
 // Settings of the SAC agent and of the in-process trainer. Every default is pytorch_sac's
-// (config/agent/sac.yaml, config/train.yaml; ../shared/reference/facts.md section 1).
+// (its config/agent/sac.yaml and config/train.yaml).
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Replay buffer of pixel transitions for pixel SAC (facts.md section 4: frame_stack 3).
+// Replay buffer of pixel transitions for pixel SAC (pytorch_sac_ae: frame_stack 3).
 //
 // Each 8-bit frame is stored once, in a ring of frames numbered in arrival order. The observation
 // of frame f is the stack of frames f-k+1 .. f of its episode, oldest first along the channels,

@@ -20,7 +20,7 @@ enum class Sigmoid {
 Sigmoid sigmoid_from_name(const std::string& name);
 const char* sigmoid_name(Sigmoid sigmoid);
 
-/// s(d) of the table in facts.md: the sigmoid scaled so that s(1) = value_at_margin.
+/// s(d) of dm_control's rewards._sigmoids(): the sigmoid scaled so that s(1) = value_at_margin.
 /// d >= 0 is the distance from the bounds in units of the margin.
 double sigmoid_value(double d, double value_at_margin, Sigmoid sigmoid);
 
