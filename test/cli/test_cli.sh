@@ -131,11 +131,10 @@ else fail "collect after SIGINT: rosbag info: $(cat "$tmp/info")"; fi
 
 # train: Ctrl-C saves a checkpoint (130); the same command resumes and runs to the end.
 run=$tmp/run
-train() {
-  "$bin" train --task cartpole_swingup --steps 30000 --seed-steps 200 --hidden 32,32 --batch 32 \
-    --eval-every 15000 --eval-episodes 1 --threads 1 --out "$run"
-}
-train >"$tmp/train1" 2>&1 &
+# An array, not a function: `$!` of a backgrounded function would be a subshell, not ntk_sac.
+train=("$bin" train --task cartpole_swingup --steps 30000 --seed-steps 200 --hidden 32,32
+  --batch 32 --eval-every 15000 --eval-episodes 1 --threads 1 --out "$run")
+"${train[@]}" >"$tmp/train1" 2>&1 &
 pid=$!
 wait_for "grep -q '^training' '$tmp/train1'" 30 || fail "train never started"
 sleep 0.5
@@ -144,10 +143,13 @@ wait $pid
 status=$?
 [ $status -eq 130 ] && pass "train: exit 130 after SIGINT" || fail "train after SIGINT: exit $status $(tail -3 "$tmp/train1")"
 grep -q "run the same command to resume" "$tmp/train1" || fail "train: no resume hint"
-train >"$tmp/train2" 2>&1
+"${train[@]}" >"$tmp/train2" 2>&1
 status=$?
-if [ $status -eq 0 ] && grep -q "^resumed at step" "$tmp/train2" && grep -q "^done: 30000 steps" "$tmp/train2"; then
-  pass "train: the same command resumed and finished"
+stopped=$(sed -n 's/^interrupted at step \([0-9]*\):.*/\1/p' "$tmp/train1")
+resumed=$(sed -n 's/^resumed at step \([0-9]*\) .*/\1/p' "$tmp/train2")
+if [ $status -eq 0 ] && [ -n "$stopped" ] && [ "$resumed" = "$stopped" ] && [ "$stopped" -lt 30000 ] &&
+  grep -q "^done: 30000 steps" "$tmp/train2"; then
+  pass "train: the same command resumed at step $resumed and finished"
 else fail "train resume: exit $status: $(tail -5 "$tmp/train2")"; fi
 
 if [ $failures -gt 0 ]; then
