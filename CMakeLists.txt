@@ -209,10 +209,10 @@ foreach(node ${nodes})
 endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-catkin_install_python(PROGRAMS scripts/check_pytorch.py scripts/pytorch_sac_agent.py
-  bench/pytorch_encoder.py bench/pytorch_sac_update.py
+catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update.py
+  scripts/check_pytorch.py scripts/pytorch_sac_agent.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(PROGRAMS scripts/build.sh scripts/experiment.sh scripts/experiment_ros.sh
-  scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh scripts/test.sh
-  bench/compare_pytorch.sh
+install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh
+  scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
+  scripts/test.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
