@@ -181,6 +181,9 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME cli COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_cli.sh
     $<TARGET_FILE:ntk_sac_cli>)
   set_tests_properties(cli PROPERTIES TIMEOUT 300)
+  # Every parameter experiment_node, pretrain_node and random_agent read is documented.
+  add_test(NAME config_documented COMMAND /usr/bin/python3
+    ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)
