@@ -54,7 +54,6 @@ SimNode::SimNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   tasks::TaskOptions options;
   options.action_repeat = params_.action_repeat;
   task_ = tasks::make_task(params_.task, options);
-  const mjModel* model = task_->model();
   for (int b = 1; b < model->nbody; ++b) {
     const char* name = mj_id2name(model, mjOBJ_BODY, b);
     body_frames_.push_back(params_.frame_prefix + (name != nullptr && name[0] != '\0'
@@ -128,7 +127,6 @@ ntk_sac::TaskInfo SimNode::make_task_info() const {
   info.action_dim = spec.action_dim;
   info.action_low.assign(spec.action_dim, -1.0f);
   info.action_high.assign(spec.action_dim, 1.0f);
-  const mjModel* model = task_->model();
   for (int a = 0; a < model->nu; ++a) {
     const char* name = mj_id2name(model, mjOBJ_ACTUATOR, a);
     info.actuator_names.push_back(name != nullptr ? name : "actuator" + std::to_string(a));
@@ -368,7 +366,6 @@ void SimNode::publish_clock() {
 
 void SimNode::publish_tf() {
   if (!params_.publish_tf || tf_pub_.getNumSubscribers() == 0) return;
-  const mjModel* model = task_->model();
   const mjData* data = task_->data();
   tf2_msgs::TFMessage msg;
   msg.transforms.resize(body_frames_.size());
@@ -388,7 +385,6 @@ void SimNode::publish_tf() {
     t.transform.rotation.y = data->xquat[4 * b + 2];
     t.transform.rotation.z = data->xquat[4 * b + 3];
   }
-  (void)model;
   tf_pub_.publish(msg);
 }
 

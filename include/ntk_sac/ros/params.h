@@ -88,17 +88,12 @@ struct has_exit_code<Node, std::void_t<decltype(std::declval<const Node&>().exit
 /// Runs a node's wrapper class: constructs it (reporting a construction error as ROS_FATAL and
 /// exit code 1) and spins. The body of every main() in src/nodes/.
 template <typename Node>
-int run_node(int argc, char** argv, const char* name, int threads = 1) {
+int run_node(int argc, char** argv, const char* name) {
   ros::init(argc, argv, name);
   try {
     ros::NodeHandle nh, pnh("~");
     Node node(nh, pnh);
-    if (threads <= 1) {
-      ros::spin();
-    } else {
-      ros::MultiThreadedSpinner spinner(threads);
-      spinner.spin();
-    }
+    ros::spin();
     if constexpr (has_exit_code<Node>::value) return node.exit_code();  // a failure in a callback
   } catch (const std::exception& e) {
     ROS_FATAL("%s: %s", name, e.what());
