@@ -54,6 +54,7 @@ SimNode::SimNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   tasks::TaskOptions options;
   options.action_repeat = params_.action_repeat;
   task_ = tasks::make_task(params_.task, options);
+  const mjModel* model = task_->model();
   for (int b = 1; b < model->nbody; ++b) {
     const char* name = mj_id2name(model, mjOBJ_BODY, b);
     body_frames_.push_back(params_.frame_prefix + (name != nullptr && name[0] != '\0'
@@ -127,6 +128,7 @@ ntk_sac::TaskInfo SimNode::make_task_info() const {
   info.action_dim = spec.action_dim;
   info.action_low.assign(spec.action_dim, -1.0f);
   info.action_high.assign(spec.action_dim, 1.0f);
+  const mjModel* model = task_->model();
   for (int a = 0; a < model->nu; ++a) {
     const char* name = mj_id2name(model, mjOBJ_ACTUATOR, a);
     info.actuator_names.push_back(name != nullptr ? name : "actuator" + std::to_string(a));
