@@ -38,7 +38,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_bag ntk_sac_ros
+  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   CATKIN_DEPENDS geometry_msgs message_runtime rosbag rosgraph_msgs roscpp sensor_msgs std_msgs
                  std_srvs tf2_msgs tf2_ros
   DEPENDS EIGEN3)
@@ -110,6 +110,12 @@ target_compile_definitions(ntk_sac_pretrain PRIVATE
   NTK_SAC_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   NTK_SAC_INSTALL_CONFIG_DIR="${share_dir}/config")
 
+# Studies: study files expanded into runs over seeds, and the statistics of their curves.
+file(GLOB study_sources CONFIGURE_DEPENDS src/study/*.cpp)
+add_library(ntk_sac_study ${study_sources})
+ntk_sac_core_target(ntk_sac_study)
+target_link_libraries(ntk_sac_study PUBLIC ntk_sac_sac)
+
 # ---------------------------------------------------------------------------------------------
 # Experience as rosbags of ntk_sac/Transition (rosbag's C++ API needs no master).
 # ---------------------------------------------------------------------------------------------
@@ -131,7 +137,7 @@ file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(ntk_sac_cli ${cli_sources})
 set_target_properties(ntk_sac_cli PROPERTIES OUTPUT_NAME ntk_sac)
 ntk_sac_ros_target(ntk_sac_cli)
-target_link_libraries(ntk_sac_cli ntk_sac_bag ntk_sac_allocation_counter CLI11::CLI11)
+target_link_libraries(ntk_sac_cli ntk_sac_bag ntk_sac_study ntk_sac_allocation_counter CLI11::CLI11)
 
 # ---------------------------------------------------------------------------------------------
 # ROS nodes: wrapper classes in src/ros/ (ntk_sac_ros), five-line mains in src/nodes/.
@@ -155,7 +161,7 @@ endforeach()
 # ---------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(subsystem nn tasks sac pretrain bag)
+  foreach(subsystem nn tasks sac pretrain study bag)
     file(GLOB test_sources CONFIGURE_DEPENDS test/${subsystem}/*.cpp)
     catkin_add_gtest(test_${subsystem} ${test_sources}
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
@@ -184,6 +190,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME cli COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_cli.sh
     $<TARGET_FILE:ntk_sac_cli>)
   set_tests_properties(cli PROPERTIES TIMEOUT 300)
+  # A small study end to end: run, SIGINT and resume, plan | parallel, report.
+  add_test(NAME study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_study.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(study PROPERTIES TIMEOUT 300)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
@@ -204,7 +214,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 # Install
 # ---------------------------------------------------------------------------------------------
-install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_bag ntk_sac_ros
+install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
@@ -216,7 +226,7 @@ endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update.py
-  scripts/check_pytorch.py scripts/pytorch_sac_agent.py
+  scripts/check_pytorch.py scripts/plot_study.py scripts/pytorch_sac_agent.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh
   scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh

@@ -18,6 +18,8 @@ packages=(
   libcli11-dev libyaml-cpp-dev libopenblas0-openmp
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # studies: plots (scripts/plot_study.py) and GNU parallel for `ntk_sac study plan`
+  python3-matplotlib parallel
 )
 if [ "${1:-}" = "--bench" ]; then packages+=(python3-torch time); fi
 missing=()

@@ -11,6 +11,7 @@ void add_bench_commands(CLI::App& app);     // bench_commands.cpp
 void add_task_commands(CLI::App& app);      // task_commands.cpp: tasks, rollout, render
 void add_train_commands(CLI::App& app);     // train_commands.cpp: train (SAC)
 void add_pretrain_commands(CLI::App& app);  // pretrain_commands.cpp: collect, pretrain, ntk
+void add_study_commands(CLI::App& app);     // study_commands.cpp: study plan, run, run-one, report
 
 /// Exit statuses of `ntk_sac` (main.cpp): 0 done; 1 failed during the work (e.g. a write error,
 /// a diverged pretraining); 2 a usage error, reported before any work (a bad option or value, an

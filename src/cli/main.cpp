@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   ntk_sac::cli::add_task_commands(app);
   ntk_sac::cli::add_train_commands(app);
   ntk_sac::cli::add_pretrain_commands(app);
+  ntk_sac::cli::add_study_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

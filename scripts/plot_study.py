@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Plots of a study report (written by `ntk_sac study report DIR`): per task, the learning curves
+of every condition, mean over seeds with its 95% bootstrap confidence band, and a grid of all
+tasks side by side.
+
+Usage: plot_study.py REPORT_DIR   (reads curves.csv, writes <task>.png and curves_grid.png)"""
+import csv
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_curves(path):
+    curves = defaultdict(lambda: defaultdict(list))  # task -> condition -> rows
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            curves[row["task"]][row["condition"]].append(
+                (int(row["step"]), float(row["mean"]), float(row["low"]), float(row["high"]),
+                 int(row["seeds"])))
+    return curves
+
+
+def draw(ax, task, conditions):
+    for index, (condition, rows) in enumerate(conditions.items()):
+        rows.sort()
+        steps = [r[0] / 1000 for r in rows]
+        colour = plt.cm.tab10(index % 10)
+        seeds = min(r[4] for r in rows)
+        ax.plot(steps, [r[1] for r in rows], color=colour, label=f"{condition} (n={seeds})")
+        ax.fill_between(steps, [r[2] for r in rows], [r[3] for r in rows], color=colour,
+                        alpha=0.2, linewidth=0)
+    ax.set_title(task)
+    ax.set_xlabel("environment steps (thousands)")
+    ax.set_ylabel("evaluation return (mean over seeds)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    out = Path(sys.argv[1])
+    curves = read_curves(out / "curves.csv")
+    if not curves:
+        sys.exit(f"plot_study.py: {out / 'curves.csv'} holds no curves yet")
+    for task, conditions in curves.items():
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        draw(ax, task, conditions)
+        ax.set_title(f"{task}: mean and 95% bootstrap CI over seeds")
+        fig.tight_layout()
+        fig.savefig(out / f"{task}.png", dpi=120)
+        plt.close(fig)
+    columns = min(3, len(curves))
+    rows = math.ceil(len(curves) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 4.0 * rows), squeeze=False)
+    for ax, (task, conditions) in zip(axes.flat, curves.items()):
+        draw(ax, task, conditions)
+    for ax in list(axes.flat)[len(curves):]:
+        ax.axis("off")
+    fig.suptitle("Learning curves: mean and 95% bootstrap CI over seeds")
+    fig.tight_layout()
+    fig.savefig(out / "curves_grid.png", dpi=110)
+    plt.close(fig)
+    print(f"plots: {', '.join(sorted(str(out / (t + '.png')) for t in curves))}, "
+          f"{out / 'curves_grid.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,565 @@
+// `ntk_sac study`: learning compared over seeds (study/study.h, docs/studies.md).
+//   plan FILE --dir D      one shell command per run (for GNU parallel, xargs -P, a Slurm array)
+//   run-one FILE --dir D --run ID   one run: collect, pretrain (if its condition asks), train
+//   run FILE --dir D --jobs N       every run, N at a time on this machine, resumable, with ETA
+//   report D                        curves and tables with bootstrap confidence intervals, plots
+// A run's steps are this tool's own commands (collect, pretrain, train) started as processes, so
+// each leaves the files it always leaves, and an interrupted run resumes where it stopped.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "commands.h"
+#include "ntk_sac/sac/agent.h"
+#include "ntk_sac/sac/critic.h"
+#include "ntk_sac/sac/settings.h"
+#include "ntk_sac/study/statistics.h"
+#include "ntk_sac/study/study.h"
+#include "ntk_sac/tasks/task.h"
+
+namespace ntk_sac::cli {
+namespace fs = std::filesystem;
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+std::vector<pid_t> g_children;  // forwarded a SIGINT
+
+extern "C" void on_study_sigint(int) {
+  g_interrupted = true;
+  for (pid_t pid : g_children)
+    if (pid > 0) kill(pid, SIGINT);
+}
+
+void install_sigint() {
+  struct sigaction action {};
+  action.sa_handler = on_study_sigint;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+}
+
+std::string self() { return fs::read_symlink("/proc/self/exe").string(); }
+
+std::string absolute(const std::string& path) { return fs::absolute(path).lexically_normal(); }
+
+// Starts `args` with stdout (if `out` is given) and stderr appended to `log`.
+pid_t start(const std::vector<std::string>& args, const fs::path& log, const fs::path& out = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    signal(SIGINT, SIG_DFL);
+    FILE* l = std::fopen(log.c_str(), "a");
+    if (l) {
+      dup2(fileno(l), STDERR_FILENO);
+      dup2(fileno(l), STDOUT_FILENO);
+    }
+    if (!out.empty()) {
+      FILE* o = std::fopen(out.c_str(), "w");
+      if (o) dup2(fileno(o), STDOUT_FILENO);
+    }
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  if (pid < 0) throw std::runtime_error("cannot start " + args[0]);
+  return pid;
+}
+
+int exit_code(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Runs one step of a run to its end; its exit code (130: interrupted).
+int step(const std::vector<std::string>& args, const fs::path& log, const fs::path& out = {}) {
+  {
+    std::ofstream l(log, std::ios::app);
+    l << "$";
+    for (const auto& a : args) l << " " << a;
+    l << "\n";
+  }
+  const pid_t pid = start(args, log, out);
+  g_children = {pid};
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  g_children.clear();
+  return exit_code(status);
+}
+
+const study::Run& find_run(const std::vector<study::Run>& runs, const std::string& id) {
+  for (const auto& r : runs)
+    if (r.id == id) return r;
+  throw UsageError("study: no run '" + id + "' in the study (`ntk_sac study plan` lists them)");
+}
+
+// The train command's options: every setting that differs from its default.
+std::vector<std::string> train_args(const study::Run& run, int threads) {
+  std::vector<std::string> args{self(), "train"};
+  const sac::TrainConfig defaults;
+  for (const sac::Setting& s : sac::train_settings()) {
+    const std::string value = s.get(run.config);
+    if (s.name == "threads" || (value == s.get(defaults) && s.name != "task" && s.name != "seed"))
+      continue;
+    args.push_back(s.option());
+    args.push_back(value);
+  }
+  args.push_back("--threads");
+  args.push_back(std::to_string(threads));
+  args.push_back("--progress-seconds");
+  args.push_back("60");
+  return args;
+}
+
+// collect, the initial critic, Algorithm 1: each skipped when its output is already there.
+int pretrain_steps(const study::Run& run, const fs::path& dir, const fs::path& log, int threads) {
+  const study::Pretraining& p = run.pretraining;
+  const fs::path bag = dir / "experience.bag", start = dir / "critic_start.safetensors",
+                 json = dir / "pretrain.json";
+  const std::string seed = std::to_string(run.seed);
+  if (!fs::exists(bag)) {
+    const int code = step({self(), "collect", "--task", run.task, "--episodes",
+                           std::to_string(p.episodes), "--seed", seed, "--out", bag.string()},
+                          log);
+    if (code != 0) return code;
+  }
+  if (fs::exists(json)) return 0;
+  // Pretraining starts from the critic this run's SAC agent would start from: the same agent
+  // built here, so every condition of a seed and architecture shares it.
+  if (!fs::exists(start)) {
+    tasks::TaskOptions options;
+    options.action_repeat = run.config.action_repeat;
+    const auto task = tasks::make_task(run.task, options);
+    const sac::SacAgent agent(task->obs_dim(), task->action_dim(), run.config.sac, run.seed,
+                              task->episode_length());
+    sac::save_critic(start.string(), agent.critic(), {{"task", run.task}});
+  }
+  std::vector<std::string> args{self(),      "pretrain",
+                                "--bag",     bag.string(),
+                                "--task",    run.task,
+                                "--init",    start.string(),
+                                "--seed",    seed,
+                                "--out",     (dir / "critic_pretrained.safetensors").string(),
+                                "--threads", std::to_string(threads),
+                                "--json"};
+  auto add = [&](const char* option, double v) {
+    if (v == 0) return;  // the preset's
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    args.push_back(option);
+    args.push_back(buf);
+  };
+  add("--epochs", p.epochs);
+  add("--lr", p.lr);
+  add("--a", p.a);
+  add("--b", p.b);
+  add("--mu", p.mu);
+  add("--batch", p.batch);
+  add("--num-u", p.num_u);
+  const fs::path partial = json.string() + ".partial";
+  const int code = step(args, log, partial);
+  if (code != 0) return code;
+  fs::rename(partial, json);
+  return 0;
+}
+
+int run_one(const study::StudyFile& s, const std::string& dir, const std::string& id, int threads) {
+  const auto runs = study::expand(s, dir);
+  const study::Run& run = find_run(runs, id);
+  const fs::path rdir = fs::path(dir) / run.id;
+  fs::create_directories(rdir);
+  if (fs::exists(rdir / "done")) return 0;
+  {
+    std::ofstream meta(rdir / "run.yaml");
+    meta << "id: " << run.id << "\ntask: " << run.task << "\ncondition: " << run.condition
+         << "\nseed: " << run.seed << "\npretraining: \"" << run.pretraining.describe() << "\"\n";
+  }
+  const fs::path log = rdir / "log.txt";
+  sac::TrainConfig config = run.config;
+  if (run.pretraining.enabled) {
+    const int code = pretrain_steps(run, rdir, log, threads);
+    if (code != 0) return code;
+    config.critic_init = (rdir / "critic_pretrained.safetensors").string();
+  }
+  study::Run training = run;
+  training.config = config;
+  const int code = step(train_args(training, threads), log);
+  if (code != 0) return code;
+  std::ofstream(rdir / "done") << "done\n";
+  return 0;
+}
+
+int threads_per_run(int jobs, int threads) {
+  if (threads > 0) return threads;
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  return std::max(1, cores / std::max(1, jobs));
+}
+
+// Training steps a run has done: the last train.csv row (or all, when it is done).
+std::int64_t steps_done(const study::Run& run, const std::string& dir) {
+  const fs::path rdir = fs::path(dir) / run.id;
+  if (fs::exists(rdir / "done")) return run.config.steps;
+  std::ifstream in(rdir / "train" / "train.csv");
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;
+  return std::min<std::int64_t>(std::stoll(last), run.config.steps);
+}
+
+std::string duration(double seconds) {
+  char buf[32];
+  const int s = int(seconds);
+  std::snprintf(buf, sizeof buf, "%dh%02dm%02ds", s / 3600, s / 60 % 60, s % 60);
+  return buf;
+}
+
+int run_all(const study::StudyFile& s, const std::string& file, const std::string& dir, int jobs,
+            int threads, double progress_seconds) {
+  const auto runs = study::expand(s, dir);
+  const int per_run = threads_per_run(jobs, threads);
+  std::int64_t total = 0, at_start = 0;
+  for (const auto& r : runs) {
+    total += r.config.steps;
+    at_start += steps_done(r, dir);
+  }
+  std::printf(
+      "study %s: %zu runs (%zu tasks x %zu conditions x %zu seeds), %d at a time, %d "
+      "thread(s) each, in %s\n",
+      s.name.c_str(), runs.size(), s.tasks.size(), s.conditions.size(), s.seeds.size(), jobs,
+      per_run, dir.c_str());
+  std::fflush(stdout);
+  std::map<pid_t, std::size_t> running;
+  std::size_t next = 0, done = 0, failed = 0;
+  const auto started = std::chrono::steady_clock::now();
+  auto last_report = started;
+  auto report = [&](bool force) {
+    const auto now = std::chrono::steady_clock::now();
+    if (!force && std::chrono::duration<double>(now - last_report).count() < progress_seconds)
+      return;
+    last_report = now;
+    std::int64_t steps = 0;
+    for (const auto& r : runs) steps += steps_done(r, dir);
+    const double elapsed = std::chrono::duration<double>(now - started).count();
+    const double rate = elapsed > 0 ? double(steps - at_start) / elapsed : 0;
+    std::printf(
+        "runs %zu/%zu done, %zu running, %zu failed; steps %lld/%lld (%.1f%%), %.0f steps/s, "
+        "ETA %s\n",
+        done, runs.size(), running.size(), failed, static_cast<long long>(steps),
+        static_cast<long long>(total), 100.0 * double(steps) / double(total), rate,
+        rate > 0 ? duration(double(total - steps) / rate).c_str() : "unknown");
+    std::fflush(stdout);
+  };
+  while ((next < runs.size() && !g_interrupted) || !running.empty()) {
+    while (!g_interrupted && next < runs.size() && int(running.size()) < jobs) {
+      const study::Run& r = runs[next];
+      const fs::path rdir = fs::path(dir) / r.id;
+      fs::create_directories(rdir);
+      if (fs::exists(rdir / "done")) {
+        ++done;
+        ++next;
+        continue;
+      }
+      const pid_t pid = start({self(), "study", "run-one", file, "--dir", dir, "--run", r.id,
+                               "--threads", std::to_string(per_run)},
+                              rdir / "study.log");
+      running[pid] = next++;
+      g_children.clear();
+      for (const auto& [p, i] : running) g_children.push_back(p);
+    }
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, WNOHANG);
+    if (pid > 0 && running.count(pid)) {
+      const study::Run& r = runs[running[pid]];
+      const int code = exit_code(status);
+      if (code == 0) {
+        ++done;
+      } else if (code != 130) {
+        ++failed;
+        std::printf("run %s failed (exit %d): see %s\n", r.id.c_str(), code,
+                    (fs::path(dir) / r.id / "log.txt").c_str());
+      }
+      running.erase(pid);
+      g_children.clear();
+      for (const auto& [p, i] : running) g_children.push_back(p);
+      report(true);
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    report(false);
+  }
+  report(true);
+  if (g_interrupted) {
+    std::printf(
+        "interrupted: every started run saved a checkpoint; run the same command to "
+        "resume\n");
+    return 130;
+  }
+  std::printf("study done: %zu runs, %zu failed; `ntk_sac study report %s` for the results\n", done,
+              failed, dir.c_str());
+  return failed ? 1 : 0;
+}
+
+// ---- The report ----------------------------------------------------------------------------
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+std::string fmt(const study::Interval& i) {
+  return fmt(i.estimate) + " [" + fmt(i.low) + ", " + fmt(i.high) + "]";
+}
+
+std::string ratio(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", v);
+  return buf;
+}
+
+// The NTK ratio (mean diagonal / mean |off-diagonal|) of head 1 before and after pretraining.
+std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
+  std::ifstream in(json);
+  if (!in) return std::nullopt;
+  std::stringstream s;
+  s << in.rdbuf();
+  const std::string text = s.str();
+  auto ratio_after = [&](const std::string& key) -> std::optional<double> {
+    const auto at = text.find("\"" + key + "\"");
+    if (at == std::string::npos) return std::nullopt;
+    const auto r = text.find("\"ratio\":", at);
+    if (r == std::string::npos) return std::nullopt;
+    return std::strtod(text.c_str() + r + 8, nullptr);
+  };
+  const auto before = ratio_after("before"), after = ratio_after("after");
+  if (!before || !after) return std::nullopt;
+  return std::make_pair(*before, *after);
+}
+
+int report(const std::string& dir) {
+  const study::StudyFile s = study::load_study((fs::path(dir) / "study.yaml").string());
+  const auto runs = study::expand(s, dir);
+  const fs::path out = fs::path(dir) / "report";
+  fs::create_directories(out);
+  std::ofstream curves(out / "curves.csv"), summary(out / "summary.csv"), md(out / "summary.md");
+  curves << "task,condition,step,mean,low,high,seeds\n";
+  summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
+             "threshold,reached,steps_to_threshold,stt_low,stt_high,final_diff,final_diff_low,"
+             "final_diff_high,auc_diff,auc_diff_low,auc_diff_high,ntk_ratio_before,"
+             "ntk_ratio_after\n";
+  md << "# Study " << s.name << "\n\nMean over seeds with 95% percentile bootstrap intervals "
+     << "(10000 resamples). Final: the last evaluation all seeds reached; AUC: the mean return "
+     << "over training (area under the evaluation curve / steps); steps to threshold: over the "
+     << "seeds that reached it; differences: paired by seed, condition minus " << s.baseline
+     << ".\n";
+  std::size_t missing = 0;
+  for (const std::string& task : s.tasks) {
+    std::map<std::string, std::map<std::uint64_t, study::Curve>> by_condition;
+    for (const auto& r : runs) {
+      if (r.task != task) continue;
+      const fs::path eval = fs::path(r.config.out) / "eval.csv";
+      if (!fs::exists(eval)) {
+        ++missing;
+        continue;
+      }
+      study::Curve c = study::read_eval_csv(eval.string());
+      if (!c.steps.empty()) by_condition[r.condition][r.seed] = std::move(c);
+    }
+    // Threshold: the study's, else half the best final mean over conditions.
+    std::map<std::string, double> final_mean;
+    for (auto& [cond, seeds] : by_condition) {
+      double m = 0;
+      for (auto& [seed, c] : seeds) m += c.returns.back() / double(seeds.size());
+      final_mean[cond] = m;
+    }
+    double threshold = 0;
+    if (s.thresholds.count(task)) {
+      threshold = s.thresholds.at(task);
+    } else {
+      for (auto& [cond, m] : final_mean) threshold = std::max(threshold, 0.5 * m);
+    }
+    md << "\n## " << task << " (threshold " << fmt(threshold) << ")\n\n"
+       << "| condition | seeds | final | AUC | steps to threshold (reached) | final - "
+       << s.baseline << " | AUC - " << s.baseline << " | NTK ratio before -> after |\n"
+       << "|---|---|---|---|---|---|---|---|\n";
+    const auto& base = by_condition[s.baseline];
+    for (const auto& c : s.conditions) {
+      const auto& seeds = by_condition[c.name];
+      if (seeds.empty()) continue;
+      // Steps every seed has: the common prefix of their evaluation steps.
+      std::size_t common = SIZE_MAX;
+      for (auto& [seed, curve] : seeds) common = std::min(common, curve.steps.size());
+      const auto& first = seeds.begin()->second;
+      for (std::size_t k = 0; k < common; ++k) {
+        std::vector<double> v;
+        for (auto& [seed, curve] : seeds) v.push_back(curve.returns[k]);
+        const auto i = study::bootstrap_mean(v);
+        curves << task << "," << c.name << "," << first.steps[k] << "," << i.estimate << ","
+               << i.low << "," << i.high << "," << v.size() << "\n";
+      }
+      std::vector<double> finals, aucs, stts, final_diffs, auc_diffs, before, after;
+      for (auto& [seed, curve] : seeds) {
+        study::Curve prefix{{curve.steps.begin(), curve.steps.begin() + long(common)},
+                            {curve.returns.begin(), curve.returns.begin() + long(common)}};
+        finals.push_back(prefix.returns.back());
+        aucs.push_back(study::area_under_curve(prefix));
+        if (auto t = study::steps_to_threshold(prefix, threshold)) stts.push_back(double(*t));
+        if (base.count(seed) && base.at(seed).steps.size() >= common) {
+          const auto& b = base.at(seed);
+          study::Curve bp{{b.steps.begin(), b.steps.begin() + long(common)},
+                          {b.returns.begin(), b.returns.begin() + long(common)}};
+          final_diffs.push_back(prefix.returns.back() - bp.returns.back());
+          auc_diffs.push_back(study::area_under_curve(prefix) - study::area_under_curve(bp));
+        }
+        for (const auto& r : runs)
+          if (r.task == task && r.condition == c.name && r.seed == seed)
+            if (auto n = ntk_ratios(fs::path(dir) / r.id / "pretrain.json")) {
+              before.push_back(n->first);
+              after.push_back(n->second);
+            }
+      }
+      const auto fi = study::bootstrap_mean(finals), ai = study::bootstrap_mean(aucs);
+      const study::Interval si = stts.empty() ? study::Interval{} : study::bootstrap_mean(stts);
+      const study::Interval fd = final_diffs.empty() ? study::Interval{}
+                                                     : study::bootstrap_mean(final_diffs),
+                            ad = auc_diffs.empty() ? study::Interval{}
+                                                   : study::bootstrap_mean(auc_diffs);
+      double rb = NAN, ra = NAN;
+      if (!before.empty()) {
+        rb = ra = 0;
+        for (std::size_t k = 0; k < before.size(); ++k) {
+          rb += before[k] / double(before.size());
+          ra += after[k] / double(after.size());
+        }
+      }
+      summary << task << "," << c.name << "," << seeds.size() << "," << first.steps[common - 1]
+              << "," << fi.estimate << "," << fi.low << "," << fi.high << "," << ai.estimate << ","
+              << ai.low << "," << ai.high << "," << threshold << "," << stts.size() << ","
+              << si.estimate << "," << si.low << "," << si.high << "," << fd.estimate << ","
+              << fd.low << "," << fd.high << "," << ad.estimate << "," << ad.low << "," << ad.high
+              << "," << rb << "," << ra << "\n";
+      md << "| " << c.name << " | " << seeds.size() << " | " << fmt(fi) << " @ "
+         << first.steps[common - 1] << " | " << fmt(ai) << " | "
+         << (stts.empty() ? std::string("-") : fmt(si)) << " (" << stts.size() << "/"
+         << seeds.size() << ") | " << (c.name == s.baseline ? "-" : fmt(fd)) << " | "
+         << (c.name == s.baseline ? "-" : fmt(ad)) << " | "
+         << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " |\n";
+    }
+  }
+  curves.close();
+  summary.close();
+  md.close();
+  std::printf(
+      "report: %s/{curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
+      missing ? (" (" + std::to_string(missing) + " runs without results yet)").c_str() : "");
+  std::fflush(stdout);
+  // The plots come from matplotlib (scripts/plot_study.py, next to this program when built).
+  const fs::path plot = fs::path(self()).parent_path() / "plot_study.py";
+  if (!fs::exists(plot)) throw std::runtime_error("report: no " + plot.string());
+  const std::string command = "/usr/bin/python3 '" + plot.string() + "' '" + out.string() + "'";
+  const int code = std::system(command.c_str());
+  if (code != 0) throw std::runtime_error("report: plotting failed: " + command);
+  return 0;
+}
+
+struct StudyArgs {
+  std::string file, dir, run;
+  int jobs = 1, threads = 0;
+  double progress_seconds = 30;
+};
+
+study::StudyFile load(const StudyArgs& a) {
+  try {
+    return study::load_study(a.file);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("study: ") + e.what());
+  }
+}
+
+}  // namespace
+
+void add_study_commands(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "study", "Studies over seeds: plan, run (resumable), report (docs/studies.md)");
+  cmd->require_subcommand(1);
+  auto a = std::make_shared<StudyArgs>();
+
+  auto* plan =
+      cmd->add_subcommand("plan", "One shell command per run (for parallel, a Slurm array)");
+  plan->add_option("file", a->file, "study file (YAML)")->required();
+  plan->add_option("--dir", a->dir, "study directory")->required();
+  plan->add_option("--threads", a->threads, "GEMM threads per run (default 1)");
+  plan->callback([a] {
+    const auto s = load(*a);
+    const std::string file = absolute(a->file), dir = absolute(a->dir);
+    try {
+      study::claim_directory(s, dir);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("study plan: ") + e.what());
+    }
+    for (const auto& r : study::expand(s, dir))
+      std::printf("%s study run-one %s --dir %s --run %s --threads %d\n", self().c_str(),
+                  file.c_str(), dir.c_str(), r.id.c_str(), a->threads > 0 ? a->threads : 1);
+  });
+
+  auto* one = cmd->add_subcommand("run-one", "One run of a study: its steps, resumable");
+  one->add_option("file", a->file, "study file (YAML)")->required();
+  one->add_option("--dir", a->dir, "study directory")->required();
+  one->add_option("--run", a->run, "run id (task/condition/seedS)")->required();
+  one->add_option("--threads", a->threads, "GEMM threads (default 1)");
+  one->callback([a] {
+    const auto s = load(*a);
+    const std::string dir = absolute(a->dir);
+    try {
+      study::claim_directory(s, dir);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("study run-one: ") + e.what());
+    }
+    install_sigint();
+    const int code = run_one(s, dir, a->run, a->threads > 0 ? a->threads : 1);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+
+  auto* run = cmd->add_subcommand("run", "Every run of a study on this machine, resumable");
+  run->add_option("file", a->file, "study file (YAML)")->required();
+  run->add_option("--dir", a->dir, "study directory (created; a study there is resumed)")
+      ->required();
+  run->add_option("--jobs", a->jobs, "runs at a time (default 1)")->check(CLI::PositiveNumber);
+  run->add_option("--threads", a->threads, "GEMM threads per run (default: cores / jobs)");
+  run->add_option("--progress-seconds", a->progress_seconds, "seconds between progress lines");
+  run->callback([a] {
+    const auto s = load(*a);
+    const std::string file = absolute(a->file), dir = absolute(a->dir);
+    try {
+      study::claim_directory(s, dir);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("study run: ") + e.what());
+    }
+    install_sigint();
+    const int code = run_all(s, file, dir, a->jobs, a->threads, a->progress_seconds);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+
+  auto* rep = cmd->add_subcommand("report", "Curves, tables and plots of a study directory");
+  rep->add_option("dir", a->dir, "study directory")->required();
+  rep->callback([a] {
+    if (!fs::exists(fs::path(a->dir) / "study.yaml"))
+      throw UsageError("study report: '" + a->dir + "' holds no study (no study.yaml)");
+    report(absolute(a->dir));
+  });
+}
+
+}  // namespace ntk_sac::cli

@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# ctest `study`: a small study (test/study/small_study.yaml) end to end through the built tool.
+# `study run --jobs 2` interrupted by SIGINT and run again finishes; `study plan | parallel -j2`
+# into a second directory gives byte-identical curves (so resume and the external engine both
+# make the same runs); paired runs start from one critic; `study report` writes tables that
+# parse and plots that are not blank; bad study files and a foreign directory are refused.
+# Usage: test/cli/test_study.sh path/to/ntk_sac REPOSITORY
+set -uo pipefail
+bin=${1:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
+repo=${2:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
+study=$repo/test/study/small_study.yaml
+tmp=$(mktemp -d /tmp/ntk_sac_study_test.XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
+pass() { echo "ok: $*"; }
+
+# 1. study run, interrupted once it is training, then resumed.
+"$bin" study run "$study" --dir "$tmp/a" --jobs 2 --progress-seconds 1 >"$tmp/run1.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 400); do
+  rows=$(cat "$tmp"/a/cartpole_balance/*/seed*/train/train.csv 2>/dev/null | wc -l)
+  [ "$rows" -ge 6 ] && break
+  sleep 0.02
+done
+kill -INT $pid
+wait $pid
+status=$?
+if [ $status -eq 130 ]; then pass "study run interrupted (exit 130)"; else
+  fail "interrupted study run: exit $status, expected 130"; cat "$tmp/run1.log" >&2; fi
+if "$bin" study run "$study" --dir "$tmp/a" --jobs 2 >"$tmp/run2.log" 2>&1; then
+  pass "study run resumed to the end"; else fail "resumed study run"; cat "$tmp/run2.log" >&2; fi
+grep -q "ETA" "$tmp/run2.log" && pass "progress lines with ETA" || fail "no progress/ETA line"
+done_runs=$(ls "$tmp"/a/cartpole_balance/*/seed*/done 2>/dev/null | wc -l)
+[ "$done_runs" -eq 4 ] && pass "4 runs done" || fail "$done_runs runs done, expected 4"
+
+# 2. The same study through GNU parallel: the same runs, byte for byte.
+if "$bin" study plan "$study" --dir "$tmp/b" >"$tmp/plan.txt" && [ "$(wc -l <"$tmp/plan.txt")" -eq 4 ]; then
+  pass "study plan: one command per run"; else fail "study plan"; fi
+if parallel --will-cite -j2 <"$tmp/plan.txt" >"$tmp/parallel.log" 2>&1; then pass "plan | parallel -j2"; else
+  fail "plan | parallel -j2"; cat "$tmp/parallel.log" >&2; fi
+same=0
+for f in "$tmp"/a/cartpole_balance/*/seed*/train/{eval,train}.csv; do
+  g=${f/$tmp\/a/$tmp\/b}
+  cmp -s "$f" "$g" && same=$((same + 1)) || fail "$f and $g differ"
+done
+[ $same -eq 8 ] && pass "resumed study run and parallel give identical eval.csv and train.csv"
+
+# 3. Paired: the pretraining of seed S starts from the critic the random-init run of seed S had.
+if /usr/bin/python3 - "$tmp/a/cartpole_balance" <<'PY'
+import json, struct, sys
+def tensors(path):
+    data = open(path, "rb").read()
+    n = struct.unpack("<Q", data[:8])[0]
+    header = json.loads(data[8:8 + n])
+    body = data[8 + n:]
+    return {k: body[v["data_offsets"][0]:v["data_offsets"][1]]
+            for k, v in header.items() if k != "__metadata__"}
+root = sys.argv[1]
+for seed in (1, 2):
+    a = tensors(f"{root}/random_init/seed{seed}/train/critic_init.safetensors")
+    b = tensors(f"{root}/pretrained/seed{seed}/critic_start.safetensors")
+    assert a == b, f"seed {seed}: the initial critics differ"
+    c = tensors(f"{root}/pretrained/seed{seed}/train/critic_init.safetensors")
+    assert c != a, f"seed {seed}: the pretrained run did not start from its pretrained critic"
+a1 = tensors(f"{root}/random_init/seed1/train/critic_init.safetensors")
+a2 = tensors(f"{root}/random_init/seed2/train/critic_init.safetensors")
+assert a1 != a2, "seeds 1 and 2 share an initial critic"
+PY
+then pass "paired initial critics"; else fail "paired initial critics"; fi
+
+# 4. The report: tables that parse, plots that are not blank.
+if "$bin" study report "$tmp/a" >"$tmp/report.log" 2>&1; then pass "study report"; else
+  fail "study report"; cat "$tmp/report.log" >&2; fi
+if /usr/bin/python3 - "$tmp/a/report" <<'PY'
+import csv, sys
+import matplotlib.image as mpimg
+out = sys.argv[1]
+rows = list(csv.DictReader(open(f"{out}/summary.csv")))
+assert [r["condition"] for r in rows] == ["random_init", "pretrained"], rows
+for r in rows:
+    assert int(r["seeds"]) == 2 and float(r["final_low"]) <= float(r["final"]) <= float(r["final_high"]), r
+assert rows[1]["final_diff"] != "" and rows[1]["ntk_ratio_before"] != "nan", rows[1]
+curves = list(csv.DictReader(open(f"{out}/curves.csv")))
+assert len(curves) == 2 * 3, len(curves)  # evaluations at 1000, 2000 and 2500 per condition
+for name in ("cartpole_balance.png", "curves_grid.png"):
+    image = mpimg.imread(f"{out}/{name}")
+    assert image.shape[0] > 200 and image.shape[1] > 300, image.shape
+    assert image[..., :3].std() > 0.05, f"{name} looks blank"
+assert "| pretrained | 2 |" in open(f"{out}/summary.md").read()
+PY
+then pass "report tables parse, plots not blank"; else fail "report contents"; fi
+
+# 5. Bad input, before any run starts.
+printf 'tasks: [cartpole_balance]\nseeds: [1]\nsteps: 100\nconditions:\n  a: {batch_sise: 3}\n' >"$tmp/bad.yaml"
+"$bin" study run "$tmp/bad.yaml" --dir "$tmp/c" >"$tmp/out" 2>&1
+status=$?
+if [ $status -eq 2 ] && grep -q "line 5: unknown setting 'batch_sise'" "$tmp/out" && [ ! -e "$tmp/c" ]; then
+  pass "unknown setting named with its line, nothing started"; else fail "bad study file: exit $status"; cat "$tmp/out" >&2; fi
+sed 's/steps: 2500/steps: 3000/' "$study" >"$tmp/other.yaml"
+"$bin" study run "$tmp/other.yaml" --dir "$tmp/a" >"$tmp/out" 2>&1
+status=$?
+if [ $status -eq 2 ] && grep -q "holds runs of another study" "$tmp/out"; then
+  pass "a directory of another study refused"; else fail "foreign directory: exit $status"; cat "$tmp/out" >&2; fi
+
+if [ $failures -eq 0 ]; then echo "study: all passed"; else echo "study: $failures failed" >&2; fi
+exit $((failures > 0))
