@@ -230,5 +230,6 @@ catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh
   scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
+  scripts/slurm_study.sh
   scripts/test.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

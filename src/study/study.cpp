@@ -269,9 +269,10 @@ StudyFile load_study(const std::string& path) {
 
 std::vector<Run> expand(const StudyFile& study, const std::string& dir) {
   std::vector<Run> runs;
+  // Seed by seed: a study stopped early holds whole pairs (every condition of its first seeds).
   for (const std::string& task : study.tasks)
-    for (const Condition& c : study.conditions)
-      for (std::uint64_t seed : study.seeds) {
+    for (std::uint64_t seed : study.seeds)
+      for (const Condition& c : study.conditions) {
         Run run;
         run.task = task;
         run.condition = c.name;

@@ -40,6 +40,7 @@ TEST(Study, ExpandsIntoPairedRunsOfEveryTaskConditionAndSeed) {
   ASSERT_EQ(runs.size(), 2u * 3u * 3u);
   EXPECT_EQ(runs[0].id, "cartpole_swingup/relu/seed1");
   EXPECT_EQ(runs[0].config.out, "/d/cartpole_swingup/relu/seed1/train");
+  EXPECT_EQ(runs[1].id, "cartpole_swingup/relu_pretrained/seed1");  // seed by seed
   EXPECT_EQ(runs.back().id, "cartpole_balance/tanh/seed3");
   for (const study::Run& r : runs) {
     EXPECT_EQ(r.config.steps, 5000);
@@ -58,12 +59,12 @@ TEST(Study, ExpandsIntoPairedRunsOfEveryTaskConditionAndSeed) {
     c.out.clear();
     return sac::to_yaml(c);
   };
-  EXPECT_EQ(yaml_of(runs[0]), yaml_of(runs[3]));  // relu and relu_pretrained, seed 1
-  EXPECT_NE(yaml_of(runs[0]), yaml_of(runs[1]));  // another seed
-  EXPECT_EQ(runs[3].pretraining.episodes, 10);
-  EXPECT_EQ(runs[3].pretraining.epochs, 20);
-  EXPECT_DOUBLE_EQ(runs[3].pretraining.lr, 1e-8);
-  EXPECT_EQ(runs[3].pretraining.a, 0);  // the preset's
+  EXPECT_EQ(yaml_of(runs[0]), yaml_of(runs[1]));  // relu and relu_pretrained, seed 1
+  EXPECT_NE(yaml_of(runs[0]), yaml_of(runs[3]));  // relu of another seed
+  EXPECT_EQ(runs[1].pretraining.episodes, 10);
+  EXPECT_EQ(runs[1].pretraining.epochs, 20);
+  EXPECT_DOUBLE_EQ(runs[1].pretraining.lr, 1e-8);
+  EXPECT_EQ(runs[1].pretraining.a, 0);  // the preset's
   EXPECT_EQ(s.baseline, "relu");
   EXPECT_DOUBLE_EQ(s.thresholds.at("cartpole_balance"), 800);
   // seeds: N means 1..N

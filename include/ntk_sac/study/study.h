@@ -59,7 +59,8 @@ struct Run {
 StudyFile parse_study(const std::string& text, const std::string& source = "study file");
 StudyFile load_study(const std::string& path);
 
-/// Every run (tasks x conditions x seeds, in that order), its directory under `dir`.
+/// Every run (tasks x seeds x conditions, in that order: whole pairs first), its directory under
+/// `dir`.
 std::vector<Run> expand(const StudyFile& study, const std::string& dir);
 
 /// Makes `dir` the study's directory: creates it and records the file (study.yaml), or checks
