@@ -1,6 +1,9 @@
-<!-- Ball in cup (DeepMind Control ball_in_cup equivalent), written from facts.md section 3.
+<!-- Ball in cup (DeepMind Control ball_in_cup equivalent), written for ntk_sac to the figures
+     of dm_control's suite/ball_in_cup.xml (masses, joints, geometry and frames at qpos0).
      A cup on sprung x/z slides and a ball tied to it by a 0.3 m string (a limited spatial tendon).
-     The ball's body is at the world origin, so its slide positions are world coordinates. -->
+     The ball's body sits at (0, 0, 0.2) as in DMC, so its slide positions (what the task
+     randomises and observes) are world coordinates minus (0, 0.2): the init's ball_z in [0.2, 0.5]
+     puts the ball at world z 0.4-0.7, mostly above the cup's bottom (z 0.5). -->
 <mujoco model="ball_in_cup">
   <option timestep="0.002" integrator="Euler"/>
 
@@ -25,28 +28,33 @@
   <default>
     <default class="cup">
       <joint type="slide" damping="3" stiffness="20"/>
+      <!-- density 1000 (MuJoCo's default): the five capsules weigh 0.0652 kg, DMC's cup mass -->
       <geom type="capsule" size=".008" material="self"/>
     </default>
   </default>
 
   <worldbody>
     <light name="light" pos="0 0 2" dir="0 0 -1"/>
-    <!-- camera 0: the fixed side view used for pixels -->
-    <camera name="cam0" pos="0 -1 .45" zaxis="0 -1 0"/>
-    <geom name="ground" type="plane" size=".6 .3 .1" material="grid"/>
+    <!-- camera 0 (pixels): 1 m in front, looking 26.6 deg down (y axis (0, 1, 2)/sqrt5) -->
+    <camera name="cam0" pos="0 -1 .8" xyaxes="1 0 0 0 1 2"/>
+    <camera name="cam1" pos="0 -1 .4" xyaxes="1 0 0 0 0 1"/>
+    <geom name="ground" type="plane" size=".6 .2 .1" material="grid"/>
     <body name="cup" pos="0 0 .6" childclass="cup">
       <joint name="cup_x" axis="1 0 0"/>
       <joint name="cup_z" axis="0 0 1"/>
-      <!-- bottom, two walls, two flared lips: the interior is 0.1 m wide and 0.1 m deep -->
-      <geom name="cup_part_0" fromto="-.058 0 -.1 .058 0 -.1"/>
-      <geom name="cup_part_1" fromto="-.058 0 -.1 -.058 0 0"/>
-      <geom name="cup_part_2" fromto=".058 0 -.1 .058 0 0"/>
-      <geom name="cup_part_3" fromto="-.058 0 0 -.08 0 .03"/>
-      <geom name="cup_part_4" fromto=".058 0 0 .08 0 .03"/>
+      <!-- a wall, a slanted corner, the bottom, a corner, a wall: open at the top, no lips; the
+           interior is 0.084 m wide between the walls' surfaces -->
+      <geom name="cup_part_0" fromto="-.05 0 0 -.05 0 -.075"/>
+      <geom name="cup_part_1" fromto="-.05 0 -.075 -.025 0 -.1"/>
+      <geom name="cup_part_2" fromto="-.025 0 -.1 .025 0 -.1"/>
+      <geom name="cup_part_3" fromto=".025 0 -.1 .05 0 -.075"/>
+      <geom name="cup_part_4" fromto=".05 0 -.075 .05 0 0"/>
       <site name="cup" pos="0 0 -.108" size=".005"/>
-      <site name="target" type="box" pos="0 0 -.05" size=".05 .006 .05" material="target"/>
+      <!-- group 4: not drawn, as in DMC (the agent sees no target in pixels) -->
+      <site name="target" type="box" pos="0 0 -.05" size=".05 .006 .05" material="target"
+            group="4"/>
     </body>
-    <body name="ball">
+    <body name="ball" pos="0 0 .2">
       <joint name="ball_x" type="slide" axis="1 0 0"/>
       <joint name="ball_z" type="slide" axis="0 0 1"/>
       <geom name="ball" type="sphere" size=".025" material="effector"/>

@@ -21,7 +21,8 @@ class BallInCup : public Task {
 
  protected:
   void initialize_episode(std::mt19937_64& rng) override {
-    // Place the ball below the cup, again until it does not penetrate the cup.
+    // DMC's ranges are joint values on a ball body at z 0.2: the ball starts at world z 0.4-0.7,
+    // about two thirds of the time above the cup's bottom. Redrawn until it does not penetrate.
     for (int attempt = 0; attempt < kMaxInitAttempts; ++attempt) {
       data_->qpos[ball_x_] = uniform(rng, -0.2, 0.2);
       data_->qpos[ball_z_] = uniform(rng, 0.2, 0.5);
@@ -31,7 +32,7 @@ class BallInCup : public Task {
     throw std::runtime_error(name() + ": no penetration-free initial state found");
   }
 
-  // qpos then qvel: [cup_x, cup_z, ball_x, ball_z] each.
+  // qpos then qvel: [cup_x, cup_z, ball_x, ball_z] each (joint values, DMC's frame).
   void write_observation(double* out) const override {
     for (int i = 0; i < 4; ++i) out[i] = data_->qpos[i];
     for (int i = 0; i < 4; ++i) out[4 + i] = data_->qvel[i];
