@@ -1,5 +1,6 @@
-<!-- Cart-pole (DeepMind Control cartpole equivalent), written from facts.md section 3.
-     theta = 0 is the pole upright; the cart slides along x at z = 1. -->
+<!-- Cart-pole (DeepMind Control cartpole equivalent), written for ntk_sac to the figures
+     of dm_control's suite/cartpole.xml. theta = 0 is the pole upright; the cart slides along x at
+     z = 1. -->
 <mujoco model="cartpole">
   <option timestep="0.01" integrator="RK4">
     <flag contact="disable"/>
@@ -37,8 +38,9 @@
     <geom name="rail1" type="capsule" pos="0 .07 1" zaxis="1 0 0" size=".02 2" material="decoration"/>
     <geom name="rail2" type="capsule" pos="0 -.07 1" zaxis="1 0 0" size=".02 2" material="decoration"/>
     <body name="cart" pos="0 0 1">
+      <!-- DMC's soft rail ends (limit solref 0.08 1): under a full push the cart runs past 1.8 -->
       <joint name="slider" type="slide" axis="1 0 0" limited="true" range="-1.8 1.8"
-             damping="5e-4"/>
+             solreflimit=".08 1" damping="5e-4"/>
       <geom name="cart" type="box" size=".2 .15 .1" material="self" mass="1"/>
       <body name="pole_1" childclass="pole">
         <joint name="hinge_1"/>
