@@ -1,5 +1,6 @@
-<!-- Quadruped of DeepMind Control's quadruped domain, written for ntk_sac from the figures in
-     facts.md section 3, with what the walk/run tasks strip (walls, ball, terrain, rangefinders)
+<!-- Quadruped of DeepMind Control's quadruped domain, written for ntk_sac to the figures of
+     dm_control's suite/quadruped.xml (masses, joints, contact and equality solver parameters,
+     cameras in DMC's order), with what the walk/run tasks strip (walls, ball, terrain, rangefinders)
      left out. Each leg: yaw, pitch, knee, ankle hinges; the coupling tendon is held fixed by an
      equality, and lift/extend tendons are driven by filtered position servos.
      -->
@@ -21,6 +22,8 @@
   </asset>
 
   <default>
+    <!-- DMC's contact softness on every geom, the floor included -->
+    <geom solref=".01 1" solimp=".9 .99 .003"/>
     <default class="body">
       <geom type="capsule" size=".08" condim="1" material="self" density="500"/>
       <joint type="hinge" damping="30" armature=".01" limited="true" solimplimit="0 .99 .01"/>
@@ -47,7 +50,12 @@
       </default>
     </default>
     <default class="coupling">
-      <equality solimp=".95 .99 .01" solref=".01 1"/>
+      <equality solref=".005 .5"/>
+    </default>
+    <!-- decoration: no contacts, no mass -->
+    <default class="eye">
+      <geom type="cylinder" size=".05 .05" zaxis="1 0 0" rgba="1 1 1 1" contype="0" conaffinity="0"
+            mass="0"/>
     </default>
     <!-- Position servos on tendon length: force = 1000 (act - length), act filtered with tau 0.1 s. -->
     <general ctrllimited="true" gainprm="1000" biastype="affine" biasprm="0 -1000" dyntype="filter" dynprm=".1"/>
@@ -67,11 +75,15 @@
     <geom name="floor" type="plane" size="10 10 .5" material="grid"/>
     <body name="torso" childclass="body" pos="0 0 .57">
       <freejoint name="root"/>
+      <!-- DMC's camera order: global, x, y, egocentric (pixels from 2, `y`, as DrQ) -->
+      <camera name="global" pos="-10 10 10" xyaxes="-1 -1 0 1 -1 2" mode="trackcom"/>
       <camera name="x" pos="-1.7 0 1" xyaxes="0 -1 0 .75 0 1" mode="trackcom"/>
       <camera name="y" pos="0 4 2" xyaxes="-1 0 0 0 -.5 1" mode="trackcom"/>
       <camera name="egocentric" pos=".3 0 .11" xyaxes="0 -1 0 .4 0 1" fovy="60"/>
       <light name="light" pos="0 0 4" mode="trackcom"/>
       <geom name="torso" type="ellipsoid" size=".3 .27 .2" density="1000"/>
+      <geom name="eye_r" class="eye" pos=".205 -.07 .1"/>
+      <geom name="eye_l" class="eye" pos=".205 .07 .1"/>
       <site name="imu" size=".05" rgba="1 0 0 1" group="4"/>
       <body name="hip_front_left" pos=".2 .2 0" euler="0 0 45" childclass="hip">
         <joint name="yaw_front_left" class="yaw"/>

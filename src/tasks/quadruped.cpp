@@ -109,10 +109,12 @@ class Quadruped final : public Task {
 }  // namespace
 
 std::vector<detail::TaskEntry> detail::quadruped_tasks() {
-  // 4 physics steps of 5 ms per 20 ms control step. Pixels: DMC's camera 2, the egocentric view.
+  // 4 physics steps of 5 ms per 20 ms control step. Pixels: DMC's camera 2, `y` (the tracking
+  // side view), which DrQ renders for quadruped; dmc2gym's default camera 0 is the distant
+  // global view.
   // DMC sizes the floor to what the desired speed covers in 20 s: 10 m (walk), 100 m (run).
   auto spec = [](const char* name) {
-    return TaskSpec{name, "quadruped.xml", 78, 12, 0.02, 4, 1000, "egocentric"};
+    return TaskSpec{name, "quadruped.xml", 78, 12, 0.02, 4, 1000, "y"};
   };
   return {
       {spec("quadruped_walk"),

@@ -117,9 +117,12 @@ TEST(Locomotion, DimensionsAndTimesteps) {
     EXPECT_EQ(task->observation().size(), f.obs);
     EXPECT_EQ(task->episode_length(), 1000);
     ASSERT_GE(task->camera_id(), 0);
-    // Pixels come from a tracking view, except the quadruped's egocentric camera (DMC camera 2).
+    // Pixels come from camera 0, a tracking view; the quadruped's from camera 2, `y` (DrQ's),
+    // which tracks too.
     if (std::string(f.name).rfind("quadruped", 0) == 0) {
       EXPECT_EQ(task->camera_id(), 2);
+      EXPECT_STREQ(mj_id2name(m, mjOBJ_CAMERA, 2), "y");
+      EXPECT_EQ(m->cam_mode[task->camera_id()], mjCAMLIGHT_TRACKCOM);
     } else {
       EXPECT_EQ(task->camera_id(), 0);
       EXPECT_EQ(m->cam_mode[task->camera_id()], mjCAMLIGHT_TRACKCOM);
