@@ -47,11 +47,13 @@
         <geom name="head" type="sphere" size=".09"/>
         <camera name="egocentric" pos=".09 0 0" xyaxes="0 -1 0 .1 0 1" fovy="80"/>
       </body>
-      <body name="lower_waist" pos="-.01 0 -.26">
+      <!-- DMC's small pitch of the lower waist and pelvis (quat 1 0 -.002 0 each; moves the feet
+           ~7 mm at qpos0) -->
+      <body name="lower_waist" pos="-.01 0 -.26" quat="1 0 -.002 0">
         <geom name="lower_waist" fromto="0 -.06 0 0 .06 0" size=".06"/>
         <joint name="abdomen_z" pos="0 0 .065" axis="0 0 1" range="-45 45" class="big_stiff_joint"/>
         <joint name="abdomen_y" pos="0 0 .065" axis="0 1 0" range="-75 30" class="big_joint"/>
-        <body name="pelvis" pos="0 0 -.165">
+        <body name="pelvis" pos="0 0 -.165" quat="1 0 -.002 0">
           <joint name="abdomen_x" pos="0 0 .1" axis="1 0 0" range="-35 35" class="big_joint"/>
           <geom name="butt" fromto="-.02 -.07 0 -.02 .07 0" size=".09"/>
           <body name="right_thigh" pos="0 -.1 -.04">
