@@ -1,4 +1,5 @@
-<!-- Acrobot (DeepMind Control acrobot equivalent), written from facts.md section 3.
+<!-- Acrobot (DeepMind Control acrobot equivalent), written for ntk_sac to the figures of
+     dm_control's suite/acrobot.xml (dynamics, cameras, drawn sites).
      Two 1 kg links hanging from z = 2, only the elbow actuated; the target is at z = 4. -->
 <mujoco model="acrobot">
   <option timestep="0.01" integrator="RK4">
@@ -33,7 +34,8 @@
     <camera name="fixed" pos="0 -6 2" zaxis="0 -1 0"/>
     <camera name="lookat" mode="targetbodycom" target="upper_arm" pos="0 -2 3"/>
     <geom name="floor" type="plane" size="3 2 .2" material="grid"/>
-    <site name="target" type="sphere" pos="0 0 4" size=".2" material="target"/>
+    <!-- group 3: not drawn, as in DMC -->
+    <site name="target" type="sphere" pos="0 0 4" size=".2" material="target" group="3"/>
     <geom name="support" type="cylinder" fromto="0 .1 2 0 .1 0" size=".03" material="decoration"/>
     <body name="upper_arm" pos="0 0 2">
       <joint name="shoulder"/>

@@ -1,4 +1,5 @@
-<!-- Pendulum (DeepMind Control pendulum equivalent), written from facts.md section 3.
+<!-- Pendulum (DeepMind Control pendulum equivalent), written for ntk_sac to the figures of
+     dm_control's suite/pendulum.xml (dynamics and cameras).
      A massless 0.5 m rod with a 1 kg ball; theta = 0 is upright. Torque 1 < m g l = 4.9. -->
 <mujoco model="pendulum">
   <option timestep="0.02">
@@ -24,8 +25,9 @@
 
   <worldbody>
     <light name="light" pos="0 0 3" dir="0 0 -1"/>
-    <!-- camera 0: the fixed side view used for pixels -->
-    <camera name="fixed" pos="0 -2 .6" zaxis="0 -1 0"/>
+    <!-- camera 0 (pixels): in front, looking 45 deg down at the pendulum; camera 1 tracks it -->
+    <camera name="fixed" pos="0 -1.5 2" xyaxes="1 0 0 0 1 1"/>
+    <camera name="lookat" mode="targetbodycom" target="pole" pos="0 -2 1"/>
     <geom name="floor" type="plane" size="2 1 .2" material="grid"/>
     <geom name="support" type="cylinder" fromto="0 .05 0 0 .05 .6" size=".015" material="decoration"/>
     <body name="pole" pos="0 0 .6">

@@ -1,4 +1,5 @@
-<!-- Reacher (DeepMind Control reacher equivalent), written from facts.md section 3.
+<!-- Reacher (DeepMind Control reacher equivalent), written for ntk_sac to the figures of
+     dm_control's suite/reacher.xml (dynamics, arena walls, cameras).
      A planar two-link arm seen from above; the target geom is moved and resized every episode. -->
 <mujoco model="reacher">
   <option timestep="0.02">
@@ -30,11 +31,18 @@
     <light name="light" pos="0 0 1" dir="0 0 -1"/>
     <!-- camera 0: the fixed top-down view used for pixels -->
     <camera name="fixed" pos="0 0 .75"/>
+    <!-- camera 1 follows the finger -->
+    <camera name="hand" mode="targetbody" target="finger" pos="0 -.6 .6"/>
     <geom name="ground" type="plane" size=".3 .3 .1" material="grid"/>
-    <geom name="wall_nx" type="box" pos="-.3 0 .02" size=".01 .3 .02" material="decoration"/>
-    <geom name="wall_ny" type="box" pos="0 -.3 .02" size=".3 .01 .02" material="decoration"/>
-    <geom name="wall_px" type="box" pos=".3 0 .02" size=".01 .3 .02" material="decoration"/>
-    <geom name="wall_py" type="box" pos="0 .3 .02" size=".3 .01 .02" material="decoration"/>
+    <!-- the arena's walls: planes at +-0.3 facing inwards, 0.02 m high -->
+    <geom name="wall_nx" type="plane" pos="-.3 0 .02" zaxis="1 0 0" size=".02 .3 .02"
+          material="decoration"/>
+    <geom name="wall_ny" type="plane" pos="0 -.3 .02" zaxis="0 1 0" size=".3 .02 .02"
+          material="decoration"/>
+    <geom name="wall_px" type="plane" pos=".3 0 .02" zaxis="-1 0 0" size=".02 .3 .02"
+          material="decoration"/>
+    <geom name="wall_py" type="plane" pos="0 .3 .02" zaxis="0 -1 0" size=".3 .02 .02"
+          material="decoration"/>
     <geom name="root" type="cylinder" fromto="0 0 0 0 0 .02" size=".011" material="decoration"/>
     <body name="arm" pos="0 0 .01">
       <joint name="shoulder"/>
