@@ -145,6 +145,8 @@ TEST(BallInCupFidelity, InitialStatesAsInDmc) {
   EXPECT_LT(min_z, 0.41);
   EXPECT_GT(max_z, 0.69);
   // About two thirds above the cup bottom (penetrating starts are redrawn), ~1.5% in the target.
+  RecordProperty("starts_above_cup_bottom", std::to_string(double(above_bottom) / n));
+  RecordProperty("starts_in_target", std::to_string(double(in_target) / n));
   EXPECT_NEAR(double(above_bottom) / n, 0.65, 0.04) << above_bottom;
   EXPECT_GT(double(in_target) / n, 0.008) << in_target;
   EXPECT_LT(double(in_target) / n, 0.025) << in_target;
@@ -224,6 +226,7 @@ TEST(CartpoleFidelity, FullPushTakesTheCartPastTheRail) {
       task->step(Eigen::VectorXf::Constant(1, push));
       furthest = std::max(furthest, push * task->data()->qpos[0]);
     }
+    RecordProperty(push > 0 ? "furthest_right" : "furthest_left", std::to_string(furthest));
     EXPECT_GT(furthest, 1.9) << push;
     EXPECT_LT(furthest, 2.05) << push;
   }
@@ -274,6 +277,8 @@ TEST(FingerFidelity, OnlyTheFingertipTouchesAndTheTouchSensorsSeeIt) {
   }
   // Random flailing reaches the spinner now and then, and the touch sites (around the
   // fingertip's end) register many of those contacts.
+  RecordProperty("fingertip_contact_steps", finger_contact_steps);
+  RecordProperty("touch_steps", touched_steps);
   EXPECT_EQ(other_finger_contacts, 0) << "the distal capsule collides";
   EXPECT_GT(finger_contact_steps, 20);
   EXPECT_GT(touched_steps, finger_contact_steps / 2) << finger_contact_steps << " contact steps";
@@ -323,6 +328,7 @@ TEST(QuadrupedFidelity, StandsOnSoftContacts) {
   for (int c = 0; c < d->ncon; ++c) deepest = std::min(deepest, d->contact[c].dist);
   EXPECT_GT(d->ncon, 3);
   EXPECT_LT(deepest, -0.0005);
+  RecordProperty("toe_depth", std::to_string(-deepest));
   EXPECT_GT(deepest, -0.003) << "toes sink " << -deepest << " m";
 }
 
