@@ -1,7 +1,7 @@
 <!-- Quadruped of DeepMind Control's quadruped domain, written for ntk_sac to the figures of
      dm_control's suite/quadruped.xml (masses, joints, contact and equality solver parameters,
-     cameras in DMC's order), with what the walk/run tasks strip (walls, ball, terrain, rangefinders)
-     left out. Each leg: yaw, pitch, knee, ankle hinges; the coupling tendon is held fixed by an
+     cameras in DMC's order), with what the walk/run tasks strip (walls, ball, terrain,
+     rangefinders) left out. Each leg: yaw, pitch, knee, ankle hinges; the coupling tendon is held fixed by an
      equality, and lift/extend tendons are driven by filtered position servos.
      -->
 <mujoco model="quadruped">
