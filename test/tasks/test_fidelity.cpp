@@ -179,7 +179,7 @@ TEST(BallInCupFidelity, CupHasAnOpenTopAndHoldsTheBall) {
   const double ball_in_cup_z =
       d->xpos[3 * id(m, mjOBJ_BODY, "ball") + 2] - d->xpos[3 * id(m, mjOBJ_BODY, "cup") + 2];
   EXPECT_NEAR(ball_in_cup_z, -0.1 + 0.033, 0.005);
-  // The interior is 0.084 m wide: a ball 3.3 cm off-centre touches a wall, one 1.5 cm off fits.
+  // The interior is 0.084 m wide: a ball 3 cm off-centre touches a wall, one 1.5 cm off fits.
   for (const auto& [x, touches] : {std::pair{0.015, false}, std::pair{0.03, true}}) {
     mju_zero(d->qpos, m->nq);
     d->qpos[ball_x] = x;
