@@ -243,6 +243,74 @@ TEST_F(SimNodeTest, ImageOnlyWhenSubscribed) {
   EXPECT_EQ(img.data.size(), 84u * 84u * 3u);
 }
 
+// A simulator of our own in namespace `ns` with extra private parameters; stopped with SIGINT.
+class OwnSimulator {
+ public:
+  OwnSimulator(const std::string& ns, std::vector<std::string> params) {
+    std::vector<std::string> args{ntk_sac::test::sibling("sim_node").string(), "__name:=sim",
+                                  "__ns:=" + ns, "_publish_clock:=false", "_publish_tf:=false"};
+    args.insert(args.end(), params.begin(), params.end());
+    pid_ = ntk_sac::test::spawn(args);
+  }
+  ~OwnSimulator() {
+    kill(pid_, SIGINT);
+    ntk_sac::test::wait_exit(pid_, 10.0);
+  }
+
+ private:
+  pid_t pid_;
+};
+
+TEST(SimNodeModes, FreeRunningStepsAtTheRealtimeFactorWithoutActions) {
+  // cartpole: 0.01 s per step; at realtime_factor 2, 200 steps per wall second, no action needed.
+  OwnSimulator sim("/free", {"_lockstep:=false", "_realtime_factor:=2.0"});
+  ros::NodeHandle nh("/free");
+  Collector<ntk_sac::Observation> obs(nh, "observation", 100000);
+  ASSERT_TRUE(obs.wait_any(20.0));
+  const std::size_t first = obs.size();
+  const ros::WallTime start = ros::WallTime::now();
+  ros::WallDuration(2.0).sleep();
+  const double seconds = (ros::WallTime::now() - start).toSec();
+  const double rate = double(obs.size() - first) / seconds;
+  EXPECT_GT(rate, 100.0) << "free running at " << rate << " steps/s";
+  EXPECT_LT(rate, 260.0) << "free running at " << rate << " steps/s";
+  // Steps are consecutive and simulated time advances 0.01 s per step.
+  const ntk_sac::Observation a = obs.at(obs.size() - 2), b = obs.at(obs.size() - 1);
+  if (a.episode == b.episode) {
+    EXPECT_EQ(b.step, a.step + 1);
+    EXPECT_NEAR((b.header.stamp - a.header.stamp).toSec(), 0.01, 1e-6);
+  }
+}
+
+TEST(SimNodeModes, MaxRateCapsLockstepSteps) {
+  OwnSimulator sim("/capped", {"_max_rate:=50"});
+  ros::NodeHandle nh("/capped");
+  Collector<ntk_sac::Observation> obs(nh, "observation", 100000);
+  ros::Publisher action = nh.advertise<ntk_sac::Action>("action", 10);
+  ASSERT_TRUE(obs.wait_any(20.0));
+  ASSERT_TRUE(ntk_sac::test::wait_subscribers(action));
+  // An agent that answers at once: the simulator still takes at most 50 steps per second.
+  const ros::WallTime start = ros::WallTime::now();
+  std::uint32_t steps = 0;
+  std::size_t seen = 0;
+  while ((ros::WallTime::now() - start).toSec() < 2.0) {
+    const long i = obs.wait_for([](const ntk_sac::Observation&) { return true; }, 1.0, seen);
+    if (i < 0) continue;
+    seen = std::size_t(i) + 1;
+    const ntk_sac::Observation o = obs.at(std::size_t(i));
+    if (o.episode_over) continue;
+    ntk_sac::Action a;
+    a.episode = o.episode;
+    a.step = o.step;
+    a.action = {0.5f};
+    action.publish(a);
+    steps = std::max(steps, o.step);
+  }
+  const double rate = double(steps) / (ros::WallTime::now() - start).toSec();
+  EXPECT_GT(rate, 25.0) << rate;
+  EXPECT_LT(rate, 60.0) << rate;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
