@@ -182,6 +182,8 @@ if(CATKIN_ENABLE_TESTING)
       add_dependencies(rostest_${graph_test} ntk_sac_${node})
     endforeach()
   endforeach()
+  # The pipeline again with Tanh critics: one more .test of the same test program.
+  add_rostest(test/ros/pipeline_tanh.test DEPENDENCIES rostest_pipeline)
   add_dependencies(tests ntk_sac_cli)
   # The settings table's copies in docs/ and config/ against the table itself.
   add_test(NAME settings_docs COMMAND ${PROJECT_SOURCE_DIR}/test/cli/settings_docs.sh

@@ -16,6 +16,8 @@
 
 #include "graph_helpers.h"
 #include "ntk_sac/TrainStats.h"
+#include "ntk_sac/Transition.h"
+#include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/safetensors.h"
 
 namespace fs = std::filesystem;
@@ -135,6 +137,33 @@ TEST_F(AgentVsCli, InterruptedAndResumedAgentNodeWritesTheSameRun) {
   ASSERT_TRUE(finished(out));
   if (!fs::exists(run_dir_ / "cli" / "checkpoint.safetensors")) cli_run(run_dir_, settings_);
   expect_same_run(run_dir_ / "cli", out);
+}
+
+TEST_F(AgentVsCli, SimNodeWithRandomAgentRecordsWhatCollectWrites) {
+  ros::NodeHandle nh("/collect");
+  ntk_sac::test::Collector<ntk_sac::Transition> live(nh, "transition", 100000);
+  // The simulator waits for this subscriber, then runs its two episodes.
+  ASSERT_GE(live.wait_for(
+                [](const ntk_sac::Transition& t) { return t.episode == 1 && t.truncated; }, 60.0),
+            0);
+  const fs::path bag = run_dir_ / "collect.bag";
+  fs::create_directories(run_dir_);
+  ASSERT_EQ(std::system((sibling("ntk_sac").string() +
+                         " collect --task cartpole_balance --episodes 2 --seed 5 --out " +
+                         bag.string() + " > /dev/null")
+                            .c_str()),
+            0);
+  const auto tool = ntk_sac::bag::read_transitions({bag.string()}).transitions;
+  ASSERT_EQ(tool.size(), 2000u);
+  ASSERT_GE(live.size(), tool.size());
+  for (std::size_t i = 0; i < tool.size(); ++i) {
+    const ntk_sac::Transition m = live.at(i);
+    ASSERT_EQ(m.episode, tool[i].episode) << i;
+    ASSERT_EQ(m.step, tool[i].step) << i;
+    ASSERT_EQ(m.observation, tool[i].observation) << "transition " << i;
+    ASSERT_EQ(m.action, tool[i].action) << "transition " << i;
+    ASSERT_EQ(m.reward, tool[i].reward) << "transition " << i;
+  }
 }
 
 }  // namespace

@@ -162,6 +162,14 @@ TEST(Pipeline, RunsEndToEnd) {
   const std::string text = read(summary);
   ASSERT_TRUE(fresh()) << "no new complete summary.yaml:\n" << text;
   const YAML::Node s = YAML::LoadFile(summary.string());
+  // Both agents trained the critic activation the launch was given (relu unless ~activation).
+  std::string activation = "relu";
+  pnh.getParam("activation", activation);
+  for (const char* agent : {"sac_pretrained", "sac_random"})
+    EXPECT_EQ(
+        YAML::LoadFile((dir / agent / "config.yaml").string())["activation"].as<std::string>(),
+        activation)
+        << agent;
   EXPECT_TRUE(s["pretrain"]["success"].as<bool>()) << text;
   const fs::path init = dir / "critic_init.safetensors";
   const fs::path pretrained = dir / "pretrained_critic.safetensors";
