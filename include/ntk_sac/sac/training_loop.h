@@ -197,7 +197,6 @@ TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_
 
 /// Runs `loop` on an in-process task (made with the loop's action repeat) until it is done (true),
 /// or until `stop` answers true after a step (false: a checkpoint is saved first).
-bool run_in_process(TrainingLoop& loop, tasks::Task& task,
-                    const std::function<bool()>& stop = {});
+bool run_in_process(TrainingLoop& loop, tasks::Task& task, const std::function<bool()>& stop = {});
 
 }  // namespace ntk_sac::sac
