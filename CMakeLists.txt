@@ -196,6 +196,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_study.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(study PROPERTIES TIMEOUT 300)
+  # The same as a Slurm job array on a one-node cluster of this machine (munge, slurm-wlm).
+  add_test(NAME slurm COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_slurm.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(slurm PROPERTIES TIMEOUT 300)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})

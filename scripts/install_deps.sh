@@ -20,6 +20,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # studies: plots (scripts/plot_study.py) and GNU parallel for `ntk_sac study plan`
   python3-matplotlib parallel
+  # the Slurm test: a one-node cluster of this machine (test/cli/test_slurm.sh)
+  slurm-wlm munge
 )
 if [ "${1:-}" = "--bench" ]; then packages+=(python3-torch time); fi
 missing=()
