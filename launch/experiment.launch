@@ -15,25 +15,29 @@
        4. experiment_node stops the statistics recorders (their bags close), writes summary.yaml
           (NTK metrics before/after, final evaluations, the bags) and ends the launch.
          roslaunch ntk_sac experiment.launch run_dir:=/tmp/ntk_run steps:=20000 -->
-  <!-- GEMM threads per agent: the agents train side by side, one core each -->
-  <arg name="threads" default="1"/>
-  <arg name="task" default="cartpole_swingup"/>
-  <arg name="seed" default="1"/>
-  <arg name="max_rate" default="1000"/>  <!-- collection steps/s cap, see config/sim.yaml -->
-  <arg name="episodes" default="10"/>
-  <arg name="hidden" default="[256, 256]"/>
-  <arg name="activation" default="relu"/>
-  <arg name="batch" default="256"/>
-  <arg name="steps" default="15000"/>
-  <arg name="num_seed_steps" default="5000"/>
-  <arg name="eval_every" default="2500"/>
-  <arg name="eval_episodes" default="5"/>
-  <arg name="pretrain_epochs" default="10"/>  <!-- 0: the task preset (100) -->
-  <arg name="pretrain_batch" default="0"/>   <!-- 0: the task preset (1024) -->
-  <!-- Table A.1's lambda (1e-6) diverges within a few steps (docs/pretraining.md); 0: the preset -->
-  <arg name="pretrain_lr" default="3.0e-9"/>
-  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/experiment"/>
-  <arg name="required" default="true"/>     <!-- false in the rostest, which ends the launch itself -->
+  <arg name="threads" default="1" doc="GEMM threads per agent (the agents train side by side, one core each)"/>
+  <arg name="task" default="cartpole_swingup" doc="task of every simulator (ntk_sac tasks)"/>
+  <arg name="seed" default="1" doc="seed of the collection, the initial critic, the pretraining and both runs"/>
+  <arg name="max_rate" default="1000" doc="collection steps/s cap, what rosbag record keeps up with (config/sim.yaml)"/>
+  <arg name="episodes" default="10" doc="random-policy episodes collected for pretraining"/>
+  <arg name="hidden" default="[256, 256]" doc="hidden widths of actor and critic (and of the pretrained critic)"/>
+  <arg name="activation" default="relu" doc="hidden activation of actor and critic: relu or tanh"/>
+  <arg name="batch" default="256" doc="transitions per SAC update"/>
+  <arg name="steps" default="15000" doc="training environment steps per run"/>
+  <arg name="num_seed_steps" default="5000" doc="uniform random steps before the first update"/>
+  <arg name="eval_every" default="2500" doc="evaluate after the episode reaching each multiple"/>
+  <arg name="eval_episodes" default="5" doc="deterministic episodes per evaluation"/>
+  <arg name="pretrain_epochs" default="10" doc="pretraining epochs; 0: the task preset (100)"/>
+  <arg name="pretrain_batch" default="0" doc="pretraining batch; 0: the task preset (1024)"/>
+  <!-- Table A.1's lambda (1e-6) diverges within a few steps (docs/pretraining.md) -->
+  <arg name="pretrain_lr" default="3.0e-9" doc="pretraining learning rate; 0: the task preset (1e-6)"/>
+  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/experiment"
+       doc="run directory of the whole experiment; relative: from the directory roslaunch was started in"/>
+  <arg name="required" default="true" doc="the launch ends when experiment_node ends (false: for a rostest, which ends it)"/>
+  <!-- Nodes run with cwd ROS_HOME: a relative run_dir is made absolute here against $PWD (the
+       directory roslaunch was started in, as the shell sets it), ~/ against $HOME. -->
+  <arg name="dir" doc="run_dir made absolute (not settable)"
+       value="$(eval str(run_dir) if str(run_dir).startswith('/') else env('HOME') + str(run_dir)[1:] if str(run_dir).startswith('~/') else env('PWD') + '/' + str(run_dir))"/>
 
   <group ns="collect">
     <node pkg="ntk_sac" type="sim_node" name="sim" output="screen">
@@ -51,13 +55,13 @@
       <param name="seed" value="$(arg seed)"/>
     </node>
     <node pkg="rosbag" type="record" name="record"
-          launch-prefix="bash -c 'mkdir -p $(arg run_dir) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
-          args="-o $(arg run_dir)/experience transition"/>
+          launch-prefix="bash -c 'mkdir -p $(arg dir) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
+          args="-o $(arg dir)/experience transition"/>
   </group>
 
   <node pkg="ntk_sac" type="pretrain_node" name="pretrain" output="screen">
     <rosparam command="load" file="$(find ntk_sac)/config/pretrain.yaml"/>
-    <param name="output_dir" value="$(arg run_dir)"/>
+    <param name="output_dir" value="$(arg dir)"/>
     <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
     <param name="activation" value="$(arg activation)"/>
     <remap from="transition" to="collect/transition"/>
@@ -76,7 +80,7 @@
     <arg name="eval_every" value="$(arg eval_every)"/>
     <arg name="eval_episodes" value="$(arg eval_episodes)"/>
     <arg name="autostart" value="false"/>  <!-- starts when experiment_node loads the critic -->
-    <arg name="run_dir" value="$(arg run_dir)/sac_pretrained"/>
+    <arg name="run_dir" value="$(arg dir)/sac_pretrained"/>
     <arg name="required" value="false"/>
     <arg name="publish_clock" value="false"/>
   </include>
@@ -93,13 +97,13 @@
     <arg name="eval_every" value="$(arg eval_every)"/>
     <arg name="eval_episodes" value="$(arg eval_episodes)"/>
     <arg name="autostart" value="false"/>  <!-- starts when experiment_node loads critic_init -->
-    <arg name="run_dir" value="$(arg run_dir)/sac_random"/>
+    <arg name="run_dir" value="$(arg dir)/sac_random"/>
     <arg name="required" value="false"/>
     <arg name="publish_clock" value="false"/>
   </include>
 
   <node pkg="ntk_sac" type="experiment_node" name="experiment" output="screen" required="$(arg required)">
-    <param name="run_dir" value="$(arg run_dir)"/>
+    <param name="run_dir" value="$(arg dir)"/>
     <param name="task" value="$(arg task)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="epochs" value="$(arg pretrain_epochs)"/>

@@ -3,15 +3,22 @@
          roslaunch ntk_sac pretrain.launch run_dir:=/tmp/run
          rosservice call /pretrain/pretrain_critic "{bags: ['/tmp/run/experience.bag'], output: 'critic.safetensors'}"
        or, with play:=/tmp/run/experience.bag, rosbag play feeds `transition` and a request with no bags uses it. -->
-  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/pretrain"/>
-  <arg name="hidden" default="[1024, 1024]"/>
-  <arg name="activation" default="relu"/>
-  <arg name="play" default=""/>
+  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/pretrain"
+       doc="output_dir: outputs go inside it; relative: from the directory roslaunch was started in"/>
+  <arg name="hidden" default="[256, 256]" doc="critic hidden widths when a request gives none (train.launch's)"/>
+  <arg name="activation" default="relu" doc="critic activation when a request gives none: relu or tanh"/>
+  <arg name="play" default=""
+       doc="bag to replay into the buffer (relative: as run_dir); empty (the default, so listed as required): none"/>
+  <!-- Nodes run with cwd ROS_HOME: relative paths are made absolute here against $PWD (the
+       directory roslaunch was started in, as the shell sets it), ~/ against $HOME. -->
+  <arg name="dir" doc="run_dir made absolute (not settable)"
+       value="$(eval str(run_dir) if str(run_dir).startswith('/') else env('HOME') + str(run_dir)[1:] if str(run_dir).startswith('~/') else env('PWD') + '/' + str(run_dir))"/>
   <node pkg="ntk_sac" type="pretrain_node" name="pretrain" output="screen">
     <rosparam command="load" file="$(find ntk_sac)/config/pretrain.yaml"/>
-    <param name="output_dir" value="$(arg run_dir)"/>
+    <param name="output_dir" value="$(arg dir)"/>
     <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
     <param name="activation" value="$(arg activation)"/>
   </node>
-  <node if="$(eval play != '')" pkg="rosbag" type="play" name="play" args="--delay 2 $(arg play)" output="screen"/>
+  <node if="$(eval play != '')" pkg="rosbag" type="play" name="play" output="screen"
+        args="$(eval '--delay 2 ' + (str(play) if str(play).startswith('/') else env('HOME') + str(play)[1:] if str(play).startswith('~/') else env('PWD') + '/' + str(play)))"/>
 </launch>

@@ -5,15 +5,20 @@
              out:=/tmp/torch_balance_s1
        OUT/eval.csv has the columns of `ntk_sac train`. Needs python3-torch, which
        scripts/install_deps.sh installs with its bench option. -->
-  <arg name="task" default="cartpole_balance"/>
-  <arg name="seed" default="1"/>
-  <arg name="steps" default="30000"/>
-  <arg name="hidden" default="[256, 256]"/>
-  <arg name="batch" default="256"/>
-  <arg name="eval_every" default="5000"/>
-  <arg name="eval_episodes" default="10"/>
-  <arg name="threads" default="1"/>
-  <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference"/>
+  <arg name="task" default="cartpole_balance" doc="task of the simulator (ntk_sac tasks)"/>
+  <arg name="seed" default="1" doc="seed of the networks, the policy noise and the episodes"/>
+  <arg name="steps" default="30000" doc="training environment steps"/>
+  <arg name="hidden" default="[256, 256]" doc="hidden widths of actor and critic"/>
+  <arg name="batch" default="256" doc="transitions per SAC update"/>
+  <arg name="eval_every" default="5000" doc="evaluate every this many training steps"/>
+  <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
+  <arg name="threads" default="1" doc="torch threads"/>
+  <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference"
+       doc="output directory (eval.csv); relative: from the directory roslaunch was started in"/>
+  <!-- Nodes run with cwd ROS_HOME: a relative out is made absolute here against $PWD (the
+       directory roslaunch was started in, as the shell sets it), ~/ against $HOME. -->
+  <arg name="dir" doc="out made absolute (not settable)"
+       value="$(eval str(out) if str(out).startswith('/') else env('HOME') + str(out)[1:] if str(out).startswith('~/') else env('PWD') + '/' + str(out))"/>
 
   <node pkg="ntk_sac" type="sim_node" name="sim" output="screen">
     <rosparam command="load" file="$(find ntk_sac)/config/sim.yaml"/>
@@ -29,6 +34,6 @@
     <param name="eval_every" value="$(arg eval_every)"/>
     <param name="eval_episodes" value="$(arg eval_episodes)"/>
     <param name="threads" value="$(arg threads)"/>
-    <param name="out" value="$(arg out)"/>
+    <param name="out" value="$(arg dir)"/>
   </node>
 </launch>

@@ -15,15 +15,20 @@
   <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
   <arg name="num_seed_steps" default="5000" doc="uniform random steps before the first update"/>
   <arg name="threads" default="0" doc="GEMM threads; 0: 2 for widths >= 256, else 1"/>
-  <arg name="critic_init" default="" doc="double critic to start from; empty: a random one"/>
+  <arg name="critic_init" default=""
+       doc="double critic file to start from (relative: as run_dir); empty (the default, so listed as required): a random one"/>
   <arg name="autostart" default="true" doc="false: wait for ~start or ~load_critic"/>
-  <arg name="run_dir" doc="run directory (absolute: roslaunch runs nodes in ROS_HOME)"
-       default="$(optenv ROS_HOME /tmp)/ntk_sac/train"/>
+  <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/train"
+       doc="run directory; a relative path is taken from the directory roslaunch was started in"/>
   <arg name="ns" default="train" doc="namespace of this simulator/agent pair"/>
   <arg name="record" default="true" doc="record episode_stats and train_stats to a bag"/>
   <arg name="required" default="true" doc="the launch ends when the agent ends"/>
   <arg name="publish_clock" default="true" doc="the simulator publishes /clock"/>
   <arg name="machine" default="localhost" doc="roslaunch machine of the pair's nodes"/>
+  <!-- Nodes run with cwd ROS_HOME: relative paths are made absolute here against $PWD (the
+       directory roslaunch was started in, as the shell sets it), ~/ against $HOME. -->
+  <arg name="out" doc="run_dir made absolute (not settable)"
+       value="$(eval str(run_dir) if str(run_dir).startswith('/') else env('HOME') + str(run_dir)[1:] if str(run_dir).startswith('~/') else env('PWD') + '/' + str(run_dir))"/>
   <machine name="localhost" address="localhost"/>
   <group ns="$(arg ns)">
     <node pkg="ntk_sac" type="sim_node" name="sim" output="screen" machine="$(arg machine)">
@@ -46,13 +51,14 @@
       <param name="eval_episodes" value="$(arg eval_episodes)"/>
       <param name="num_seed_steps" value="$(arg num_seed_steps)"/>
       <param name="threads" value="$(arg threads)"/>
-      <param name="critic_init" value="$(arg critic_init)"/>
+      <param name="critic_init"
+             value="$(eval str(critic_init) if str(critic_init) == '' or str(critic_init).startswith('/') else env('HOME') + str(critic_init)[1:] if str(critic_init).startswith('~/') else env('PWD') + '/' + str(critic_init))"/>
       <param name="autostart" value="$(arg autostart)"/>
-      <param name="out" value="$(arg run_dir)"/>
+      <param name="out" value="$(arg out)"/>
     </node>
     <!-- Episode and training statistics, closed cleanly at shutdown. -->
     <node if="$(arg record)" pkg="rosbag" type="record" name="record" machine="$(arg machine)"
-          launch-prefix="bash -c 'mkdir -p $(arg run_dir) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
-          args="-o $(arg run_dir)/stats episode_stats train_stats"/>
+          launch-prefix="bash -c 'mkdir -p $(arg out) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
+          args="-o $(arg out)/stats episode_stats train_stats"/>
   </group>
 </launch>
