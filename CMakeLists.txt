@@ -227,6 +227,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update.py
   scripts/check_pytorch.py scripts/plot_study.py scripts/pytorch_sac_agent.py
+  scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh
   scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
