@@ -197,6 +197,13 @@ if(CATKIN_ENABLE_TESTING)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
+  # Every <arg> a launch file declares has a doc (what `roslaunch --ros-args` shows).
+  add_test(NAME launch_docs COMMAND /usr/bin/python3
+    ${PROJECT_SOURCE_DIR}/test/launch/check_arg_docs.py ${PROJECT_SOURCE_DIR})
+  # multi_seed.launch, tiny, ends by itself with both runs done and every bag closed.
+  add_test(NAME multi_seed_ends COMMAND bash ${PROJECT_SOURCE_DIR}/test/launch/multi_seed_ends.sh
+    ${CATKIN_DEVEL_PREFIX})
+  set_tests_properties(multi_seed_ends PROPERTIES TIMEOUT 200)
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)
