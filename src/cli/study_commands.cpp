@@ -370,8 +370,9 @@ int report(const std::string& dir) {
     std::map<std::string, std::map<std::uint64_t, study::Curve>> by_condition;
     for (const auto& r : runs) {
       if (r.task != task) continue;
+      // Finished runs only: a run under way would compare a shorter curve with whole ones.
       const fs::path eval = fs::path(r.config.out) / "eval.csv";
-      if (!fs::exists(eval)) {
+      if (!fs::exists(fs::path(dir) / r.id / "done") || !fs::exists(eval)) {
         ++missing;
         continue;
       }
@@ -462,9 +463,10 @@ int report(const std::string& dir) {
   curves.close();
   summary.close();
   md.close();
-  std::printf(
-      "report: %s/{curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
-      missing ? (" (" + std::to_string(missing) + " runs without results yet)").c_str() : "");
+  std::printf("report: %s/{curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
+              missing
+                  ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
+                  : "");
   std::fflush(stdout);
   // The plots come from matplotlib (scripts/plot_study.py, next to this program when built).
   const fs::path plot = fs::path(self()).parent_path() / "plot_study.py";
