@@ -52,4 +52,8 @@ echo "== learning curves (mean eval return; both runs start from critic_init.saf
 echo "== heatmaps: $run_dir/ntk_before_after.png (before | after)"
 echo "== bags (rosbag info / rosbag play):"
 find "$run_dir" -name '*.bag' | sort | sed 's/^/   /'
+echo "== one seed proves nothing: these two curves are one draw each. To see whether pretraining"
+echo "   helps, and by how much, compare over seeds with confidence intervals (docs/studies.md):"
+echo "   ntk_sac study run docs/results/study/fig2_cartpole_swingup.yaml --dir runs/fig2 --jobs 2"
+echo "   ntk_sac study report runs/fig2"
 echo "== done: $run_dir"
