@@ -103,6 +103,7 @@
   </include>
 
   <node pkg="ntk_sac" type="experiment_node" name="experiment" output="screen" required="$(arg required)">
+    <rosparam command="load" file="$(find ntk_sac)/config/experiment.yaml"/>
     <param name="run_dir" value="$(arg dir)"/>
     <param name="task" value="$(arg task)"/>
     <param name="seed" value="$(arg seed)"/>
