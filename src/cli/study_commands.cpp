@@ -330,7 +330,7 @@ std::string ratio(double v) {
   return buf;
 }
 
-// The NTK ratio (mean diagonal / mean |off-diagonal|) of head 1 before and after pretraining.
+// The NTK ratio (mean |off-diagonal| / mean diagonal) of head 1 before and after pretraining.
 std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
   std::ifstream in(json);
   if (!in) return std::nullopt;
@@ -394,7 +394,7 @@ int report(const std::string& dir) {
     }
     md << "\n## " << task << " (threshold " << fmt(threshold) << ")\n\n"
        << "| condition | seeds | final | AUC | steps to threshold (reached) | final - "
-       << s.baseline << " | AUC - " << s.baseline << " | NTK ratio before -> after |\n"
+       << s.baseline << " | AUC - " << s.baseline << " | NTK |off|/diag before -> after |\n"
        << "|---|---|---|---|---|---|---|---|\n";
     const auto& base = by_condition[s.baseline];
     for (const auto& c : s.conditions) {
