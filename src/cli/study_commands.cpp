@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -36,12 +37,18 @@ namespace fs = std::filesystem;
 namespace {
 
 std::atomic<bool> g_interrupted{false};
-std::vector<pid_t> g_children;  // forwarded a SIGINT
+// The running children, forwarded a SIGINT: fixed slots of atomics, safe to read in a handler.
+constexpr std::size_t kMaxChildren = 256;
+std::array<std::atomic<pid_t>, kMaxChildren> g_children{};
 
 extern "C" void on_study_sigint(int) {
   g_interrupted = true;
-  for (pid_t pid : g_children)
-    if (pid > 0) kill(pid, SIGINT);
+  for (const auto& slot : g_children)
+    if (const pid_t pid = slot.load(); pid > 0) kill(pid, SIGINT);
+}
+
+void set_children(const std::vector<pid_t>& pids) {
+  for (std::size_t i = 0; i < kMaxChildren; ++i) g_children[i].store(i < pids.size() ? pids[i] : 0);
 }
 
 void install_sigint() {
@@ -92,11 +99,11 @@ int step(const std::vector<std::string>& args, const fs::path& log, const fs::pa
     l << "\n";
   }
   const pid_t pid = start(args, log, out);
-  g_children = {pid};
+  set_children({pid});
   int status = 0;
   while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
-  g_children.clear();
+  set_children({});
   return exit_code(status);
 }
 
@@ -131,10 +138,16 @@ int pretrain_steps(const study::Run& run, const fs::path& dir, const fs::path& l
                  json = dir / "pretrain.json";
   const std::string seed = std::to_string(run.seed);
   if (!fs::exists(bag)) {
+    // Under another name until complete: an interrupted collect closes a shorter bag.
+    const fs::path partial = dir / "experience.partial.bag";
     const int code = step({self(), "collect", "--task", run.task, "--episodes",
-                           std::to_string(p.episodes), "--seed", seed, "--out", bag.string()},
+                           std::to_string(p.episodes), "--seed", seed, "--out", partial.string()},
                           log);
-    if (code != 0) return code;
+    if (code != 0) {
+      fs::remove(partial);
+      return code;
+    }
+    fs::rename(partial, bag);
   }
   if (fs::exists(json)) return 0;
   // Pretraining starts from the critic this run's SAC agent would start from: the same agent
@@ -227,9 +240,16 @@ std::string duration(double seconds) {
   return buf;
 }
 
+std::vector<pid_t> pids_of(const std::map<pid_t, std::size_t>& running) {
+  std::vector<pid_t> pids;
+  for (const auto& [pid, run] : running) pids.push_back(pid);
+  return pids;
+}
+
 int run_all(const study::StudyFile& s, const std::string& file, const std::string& dir, int jobs,
             int threads, double progress_seconds) {
   const auto runs = study::expand(s, dir);
+  if (jobs > int(kMaxChildren)) throw UsageError("study run: --jobs is at most 256");
   const int per_run = threads_per_run(jobs, threads);
   std::int64_t total = 0, at_start = 0;
   for (const auto& r : runs) {
@@ -277,8 +297,7 @@ int run_all(const study::StudyFile& s, const std::string& file, const std::strin
                                "--threads", std::to_string(per_run)},
                               rdir / "study.log");
       running[pid] = next++;
-      g_children.clear();
-      for (const auto& [p, i] : running) g_children.push_back(p);
+      set_children(pids_of(running));
     }
     int status = 0;
     const pid_t pid = waitpid(-1, &status, WNOHANG);
@@ -293,8 +312,7 @@ int run_all(const study::StudyFile& s, const std::string& file, const std::strin
                     (fs::path(dir) / r.id / "log.txt").c_str());
       }
       running.erase(pid);
-      g_children.clear();
-      for (const auto& [p, i] : running) g_children.push_back(p);
+      set_children(pids_of(running));
       report(true);
       continue;
     }
