@@ -1,0 +1,5 @@
+id: cartpole_swingup/tanh/seed1
+task: cartpole_swingup
+condition: tanh
+seed: 1
+pretraining: "none"

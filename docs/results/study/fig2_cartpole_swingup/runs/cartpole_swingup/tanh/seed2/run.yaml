@@ -1,0 +1,5 @@
+id: cartpole_swingup/tanh/seed2
+task: cartpole_swingup
+condition: tanh
+seed: 2
+pretraining: "none"
