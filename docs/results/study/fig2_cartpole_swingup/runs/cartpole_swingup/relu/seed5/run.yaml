@@ -1,0 +1,5 @@
+id: cartpole_swingup/relu/seed5
+task: cartpole_swingup
+condition: relu
+seed: 5
+pretraining: "none"
