@@ -6,7 +6,7 @@
 //   (d) BM_ExactStep: one exact-objective (Eq. 9) step of both heads, batched gradient
 //       (BM_ExactStepPerPair: the per-pair reference path, small batches only)
 //   (e) BM_Ntk: the NTK of n pairs of one head
-// Issue 5's target: (a) <= 3x (b). Medians of 5 repetitions, one thread:
+// The speed budget (docs/pretraining.md): (a) <= 3x (b). Medians of 5 repetitions, one thread:
 //   bench_pretrain --benchmark_filter='threads:1' --benchmark_repetitions=5
 //                  --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
