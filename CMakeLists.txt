@@ -30,7 +30,7 @@ find_package(yaml-cpp REQUIRED)
 find_library(EGL_LIBRARY EGL REQUIRED)
 
 add_message_files(FILES
-  Action.msg EpisodeStats.msg NtkMetrics.msg Observation.msg PretrainProgress.msg TaskInfo.msg
+  Action.msg EpisodeStats.msg NtkMetrics.msg NtkStats.msg Observation.msg PretrainProgress.msg TaskInfo.msg
   TrainStats.msg Transition.msg)
 add_service_files(FILES
   GetTaskInfo.srv LoadCritic.srv PretrainCritic.srv Reset.srv SaveCheckpoint.srv)
@@ -38,7 +38,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
+  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_ntk ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   CATKIN_DEPENDS geometry_msgs message_runtime rosbag rosgraph_msgs roscpp sensor_msgs std_msgs
                  std_srvs tf2_msgs tf2_ros
   DEPENDS EIGEN3)
@@ -95,14 +95,21 @@ target_compile_definitions(ntk_sac_tasks PRIVATE
   NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
   NTK_SAC_INSTALL_MODEL_DIR="${share_dir}/models")
 
+# The NTK toolkit (pretrain/ntk.h): kernels, metrics, heatmaps. Its own library, below SAC,
+# because the training loop monitors the critic's NTK as pretraining measures it.
+add_library(ntk_sac_ntk src/pretrain/ntk.cpp)
+ntk_sac_core_target(ntk_sac_ntk)
+target_link_libraries(ntk_sac_ntk PUBLIC ntk_sac_nn ntk_sac_tasks)
+
 # SAC: agent, replay buffer, the training loop and its settings.
 file(GLOB sac_sources CONFIGURE_DEPENDS src/sac/*.cpp)
 add_library(ntk_sac_sac ${sac_sources})
 ntk_sac_core_target(ntk_sac_sac)
-target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_nn ntk_sac_tasks yaml-cpp)
+target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_ntk yaml-cpp)
 
-# Pretraining (Algorithm 1) and the NTK toolkit.
+# Pretraining (Algorithm 1).
 file(GLOB pretrain_sources CONFIGURE_DEPENDS src/pretrain/*.cpp)
+list(REMOVE_ITEM pretrain_sources ${PROJECT_SOURCE_DIR}/src/pretrain/ntk.cpp)
 add_library(ntk_sac_pretrain ${pretrain_sources})
 ntk_sac_core_target(ntk_sac_pretrain)
 target_link_libraries(ntk_sac_pretrain PUBLIC ntk_sac_sac)
@@ -227,7 +234,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 # Install
 # ---------------------------------------------------------------------------------------------
-install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
+install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_ntk ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})

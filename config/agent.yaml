@@ -12,6 +12,8 @@ eval_episodes: 10  # deterministic episodes per evaluation (0: none)
 checkpoint_every: 10000  # training steps between checkpoints (also at the end and on SIGINT)
 checkpoint_replay: true  # store the replay buffer in checkpoints (false: smaller files, no resume)
 log_every: 1000  # training steps between train.csv rows (and train_stats messages)
+ntk_every: 5000  # updates between rows of ntk.csv, the critic's NTK and TD interference on a fixed probe (0: no monitoring)
+ntk_probe: 64  # transitions of the NTK probe, drawn from the replay buffer when the first update is due
 progress_seconds: 1e+01  # seconds between progress lines
 threads: 0  # GEMM threads; 0: 2 for widths >= 256 on two cores or more, else 1
 hidden: 1024,1024  # hidden widths of actor and critic, e.g. 1024,1024

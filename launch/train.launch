@@ -21,7 +21,7 @@
   <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/train"
        doc="run directory; a relative path is taken from the directory roslaunch was started in"/>
   <arg name="ns" default="train" doc="namespace of this simulator/agent pair"/>
-  <arg name="record" default="true" doc="record episode_stats and train_stats to a bag"/>
+  <arg name="record" default="true" doc="record episode_stats, train_stats and ntk_stats to a bag"/>
   <arg name="required" default="true" doc="the launch ends when the agent ends"/>
   <arg name="publish_clock" default="true" doc="the simulator publishes /clock"/>
   <arg name="machine" default="localhost" doc="roslaunch machine of the pair's nodes"/>
@@ -59,6 +59,6 @@
     <!-- Episode and training statistics, closed cleanly at shutdown. -->
     <node if="$(arg record)" pkg="rosbag" type="record" name="record" machine="$(arg machine)"
           launch-prefix="bash -c 'mkdir -p $(arg out) &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
-          args="-o $(arg out)/stats episode_stats train_stats"/>
+          args="-o $(arg out)/stats episode_stats train_stats ntk_stats"/>
   </group>
 </launch>

@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Plots of a study report (written by `ntk_sac study report DIR`): per task, the learning curves
 of every condition, mean over seeds with its 95% bootstrap confidence band, and a grid of all
-tasks side by side.
+tasks side by side; per task with NTK monitoring (ntk_curves.csv), the critic's NTK ratio and TD
+interference against training steps.
 
-Usage: plot_study.py REPORT_DIR   (reads curves.csv, writes <task>.png and curves_grid.png)"""
+Usage: plot_study.py REPORT_DIR
+  reads curves.csv and ntk_curves.csv, writes <task>.png, curves_grid.png and <task>_ntk.png"""
 import csv
 import math
 import sys
@@ -42,6 +44,48 @@ def draw(ax, task, conditions):
     ax.legend(fontsize="small")
 
 
+def read_ntk_curves(path):
+    curves = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))  # task/metric/condition
+    if not path.exists():
+        return curves
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            curves[row["task"]][row["metric"]][row["condition"]].append(
+                (int(row["step"]), float(row["mean"]), float(row["low"]), float(row["high"]),
+                 int(row["seeds"])))
+    return curves
+
+
+NTK_AXES = {
+    "ratio": ("NTK mean |off-diagonal| / mean diagonal", "smaller: stronger diagonal"),
+    "td_interference_ratio": ("TD interference / self-interference",
+                              "mean_ij d_i d_j K_ij / mean_i d_i^2 K_ii"),
+}
+
+
+def plot_ntk(out, task, metrics, colours):
+    fig, axes = plt.subplots(1, len(NTK_AXES), figsize=(11.5, 4.2), squeeze=False)
+    for ax, (metric, (label, note)) in zip(axes.flat, NTK_AXES.items()):
+        for condition, rows in metrics.get(metric, {}).items():
+            rows.sort()
+            steps = [r[0] / 1000 for r in rows]
+            colour = colours.setdefault(condition, plt.cm.tab10(len(colours) % 10))
+            ax.plot(steps, [r[1] for r in rows], color=colour, marker=".",
+                    label=f"{condition} (n={min(r[4] for r in rows)})")
+            ax.fill_between(steps, [r[2] for r in rows], [r[3] for r in rows], color=colour,
+                            alpha=0.2, linewidth=0)
+        ax.set_title(f"{label}\n({note})", fontsize="medium")
+        ax.set_xlabel("environment steps (thousands)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle(f"{task}: critic Q1 on the run's fixed probe during training, mean and 95% "
+                 "bootstrap CI over seeds", fontsize="medium")
+    fig.tight_layout()
+    fig.savefig(out / f"{task}_ntk.png", dpi=110)
+    plt.close(fig)
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -67,8 +111,13 @@ def main():
     fig.tight_layout()
     fig.savefig(out / "curves_grid.png", dpi=110)
     plt.close(fig)
+    ntk = read_ntk_curves(out / "ntk_curves.csv")
+    for task, metrics in ntk.items():
+        colours = {c: plt.cm.tab10(i % 10) for i, c in enumerate(curves.get(task, {}))}
+        plot_ntk(out, task, metrics, colours)
     print(f"plots: {', '.join(sorted(str(out / (t + '.png')) for t in curves))}, "
-          f"{out / 'curves_grid.png'}")
+          f"{out / 'curves_grid.png'}"
+          + "".join(f", {out / (t + '_ntk.png')}" for t in sorted(ntk)))
 
 
 if __name__ == "__main__":

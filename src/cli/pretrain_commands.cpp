@@ -12,6 +12,7 @@
 #include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/pretrain/pretrainer.h"
+#include "ntk_sac/sac/ntk_monitor.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
@@ -290,7 +291,7 @@ std::string csv_path(std::string path, std::size_t i, std::size_t n) {
 void add_ntk(CLI::App& app) {
   struct Args {
     std::vector<std::string> critics, bags;
-    std::string topic, csv, png;
+    std::string probe, topic, csv, png;
     int n = 64, head = 1, cell = 0;
     std::int64_t shuffle = -1;
     double gamma = 0.99, delta = 0.01;
@@ -304,7 +305,11 @@ void add_ntk(CLI::App& app) {
   sub->add_option("--critic", a->critics,
                   "Critic file(s); several give side-by-side heatmap panels on the same pairs")
       ->required();
-  sub->add_option("--bag", a->bags, "Experience bag(s)")->required();
+  auto* bag = sub->add_option("--bag", a->bags, "Experience bag(s)");
+  sub->add_option("--probe", a->probe,
+                  "An NTK probe file instead of bags (a run's ntk_probe.safetensors): all its "
+                  "pairs, as the run's ntk.csv measured them")
+      ->excludes(bag);
   sub->add_option("--topic", a->topic,
                   "Topic in the bags (default: every ntk_sac/Transition topic, e.g. the "
                   "`transition` of rosbag record)");
@@ -326,9 +331,25 @@ void add_ntk(CLI::App& app) {
     if (!a->png.empty()) require_writable_output("ntk", "--png", a->png);
     for (std::size_t i = 0; i < a->critics.size() && !a->csv.empty(); ++i)
       require_writable_output("ntk", "--csv", csv_path(a->csv, i, a->critics.size()));
-    const pretrain::Experience e = load_bags(a->bags, a->topic, 0, "");
-    const auto idx = pretrain::probe_indices(e, a->n, a->shuffle);
-    const nn::MatrixD x = pretrain::gather_rows<double>(e.state_action, idx);
+    if (a->bags.empty() == a->probe.empty()) throw UsageError("ntk: give --bag or --probe");
+    nn::MatrixD x;
+    int obs_dim = 0, action_dim = 0;
+    if (!a->probe.empty()) {
+      try {
+        const sac::NtkProbe p = sac::load_ntk_probe(a->probe);
+        x = p.state_action();
+        obs_dim = int(p.obs.cols());
+        action_dim = int(p.action.cols());
+      } catch (const nn::CheckpointError& err) {
+        throw UsageError(err.what());
+      }
+    } else {
+      const pretrain::Experience e = load_bags(a->bags, a->topic, 0, "");
+      x = pretrain::gather_rows<double>(e.state_action,
+                                        pretrain::probe_indices(e, a->n, a->shuffle));
+      obs_dim = e.obs_dim;
+      action_dim = e.action_dim;
+    }
     std::vector<nn::MatrixD> kernels;
     nlohmann::json out = nlohmann::json::array();
     if (!a->json) print_metrics_header();
@@ -339,10 +360,11 @@ void add_ntk(CLI::App& app) {
       } catch (const nn::CheckpointError& err) {
         throw UsageError(err.what());
       }
-      if (c.spec.obs_dim != e.obs_dim || c.spec.action_dim != e.action_dim)
+      if (c.spec.obs_dim != obs_dim || c.spec.action_dim != action_dim)
         throw UsageError(a->critics[i] + ": critic for obs " + std::to_string(c.spec.obs_dim) +
-                         " + action " + std::to_string(c.spec.action_dim) + ", the bag has obs " +
-                         std::to_string(e.obs_dim) + " + action " + std::to_string(e.action_dim));
+                         " + action " + std::to_string(c.spec.action_dim) + ", the " +
+                         (a->probe.empty() ? "bag" : "probe") + " has obs " +
+                         std::to_string(obs_dim) + " + action " + std::to_string(action_dim));
       kernels.push_back(pretrain::ntk(c.q[std::size_t(a->head - 1)], x));
       const auto m = pretrain::ntk_metrics(kernels.back(), a->gamma, a->delta);
       if (a->json) {

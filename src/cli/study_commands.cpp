@@ -20,6 +20,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -352,19 +353,33 @@ std::string ratio(double v) {
 std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
   std::ifstream in(json);
   if (!in) return std::nullopt;
-  std::stringstream s;
-  s << in.rdbuf();
-  const std::string text = s.str();
-  auto ratio_after = [&](const std::string& key) -> std::optional<double> {
-    const auto at = text.find("\"" + key + "\"");
-    if (at == std::string::npos) return std::nullopt;
-    const auto r = text.find("\"ratio\":", at);
-    if (r == std::string::npos) return std::nullopt;
-    return std::strtod(text.c_str() + r + 8, nullptr);
-  };
-  const auto before = ratio_after("before"), after = ratio_after("after");
-  if (!before || !after) return std::nullopt;
-  return std::make_pair(*before, *after);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("before") || !j.contains("after") || j["before"].empty() ||
+      j["after"].empty())
+    return std::nullopt;
+  return std::make_pair(j["before"][0].value("ratio", NAN), j["after"][0].value("ratio", NAN));
+}
+
+// A run's ntk.csv (sac/ntk_monitor.h): per row the step and the two metrics the report draws.
+struct NtkCurve {
+  std::vector<std::int64_t> steps;
+  std::vector<double> ratio, interference;
+};
+NtkCurve read_ntk_csv(const fs::path& path) {
+  NtkCurve c;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header: step,updates,...,ratio(4),...,td_interference_ratio(8)
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::istringstream fields(line);
+    for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
+    if (f.size() != 9) throw std::runtime_error("report: " + path.string() + ": bad row " + line);
+    c.steps.push_back(std::stoll(f[0]));
+    c.ratio.push_back(std::stod(f[4]));
+    c.interference.push_back(std::stod(f[8]));
+  }
+  return c;
 }
 
 int report(const std::string& dir) {
@@ -374,6 +389,8 @@ int report(const std::string& dir) {
   fs::create_directories(out);
   std::ofstream curves(out / "curves.csv"), summary(out / "summary.csv"), md(out / "summary.md");
   curves << "task,condition,step,mean,low,high,seeds\n";
+  std::ofstream ntk_curves(out / "ntk_curves.csv");
+  ntk_curves << "task,condition,step,metric,mean,low,high,seeds\n";
   summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
              "threshold,reached,steps_to_threshold,stt_low,stt_high,final_diff,final_diff_low,"
              "final_diff_high,auc_diff,auc_diff_low,auc_diff_high,ntk_ratio_before,"
@@ -386,6 +403,7 @@ int report(const std::string& dir) {
   std::size_t missing = 0;
   for (const std::string& task : s.tasks) {
     std::map<std::string, std::map<std::uint64_t, study::Curve>> by_condition;
+    std::map<std::string, std::map<std::uint64_t, NtkCurve>> ntk_by_condition;
     for (const auto& r : runs) {
       if (r.task != task) continue;
       // Finished runs only: a run under way would compare a shorter curve with whole ones.
@@ -396,6 +414,8 @@ int report(const std::string& dir) {
       }
       study::Curve c = study::read_eval_csv(eval.string());
       if (!c.steps.empty()) by_condition[r.condition][r.seed] = std::move(c);
+      const fs::path ntk = fs::path(r.config.out) / "ntk.csv";
+      if (fs::exists(ntk)) ntk_by_condition[r.condition][r.seed] = read_ntk_csv(ntk);
     }
     // Threshold: the study's, else half the best final mean over conditions.
     std::map<std::string, double> final_mean;
@@ -412,8 +432,9 @@ int report(const std::string& dir) {
     }
     md << "\n## " << task << " (threshold " << fmt(threshold) << ")\n\n"
        << "| condition | seeds | final | AUC | steps to threshold (reached) | final - "
-       << s.baseline << " | AUC - " << s.baseline << " | NTK |off|/diag before -> after |\n"
-       << "|---|---|---|---|---|---|---|---|\n";
+       << s.baseline << " | AUC - " << s.baseline
+       << " | NTK |off|/diag before -> after pretraining | during training: first -> last |\n"
+       << "|---|---|---|---|---|---|---|---|---|\n";
     const auto& base = by_condition[s.baseline];
     for (const auto& c : s.conditions) {
       const auto& seeds = by_condition[c.name];
@@ -428,6 +449,28 @@ int report(const std::string& dir) {
         const auto i = study::bootstrap_mean(v);
         curves << task << "," << c.name << "," << first.steps[k] << "," << i.estimate << ","
                << i.low << "," << i.high << "," << v.size() << "\n";
+      }
+      // The NTK during training, over the rows every seed has.
+      const auto& ntk_seeds = ntk_by_condition[c.name];
+      std::size_t ntk_common = ntk_seeds.empty() ? 0 : SIZE_MAX;
+      for (auto& [seed, curve] : ntk_seeds) ntk_common = std::min(ntk_common, curve.steps.size());
+      std::string ntk_change = "-";
+      for (std::size_t k = 0; k < ntk_common; ++k) {
+        std::vector<double> ratios, interferences;
+        for (auto& [seed, curve] : ntk_seeds) {
+          ratios.push_back(curve.ratio[k]);
+          interferences.push_back(curve.interference[k]);
+        }
+        const auto step = ntk_seeds.begin()->second.steps[k];
+        for (const auto& [metric, v] :
+             {std::pair{"ratio", ratios}, {"td_interference_ratio", interferences}}) {
+          const auto i = study::bootstrap_mean(v);
+          ntk_curves << task << "," << c.name << "," << step << "," << metric << "," << i.estimate
+                     << "," << i.low << "," << i.high << "," << v.size() << "\n";
+          if (std::string(metric) == "ratio" && k == 0) ntk_change = ratio(i.estimate);
+          if (std::string(metric) == "ratio" && k + 1 == ntk_common && k > 0)
+            ntk_change += " -> " + ratio(i.estimate) + " @ " + std::to_string(step);
+        }
       }
       std::vector<double> finals, aucs, stts, final_diffs, auc_diffs, before, after;
       for (auto& [seed, curve] : seeds) {
@@ -475,13 +518,15 @@ int report(const std::string& dir) {
          << (stts.empty() ? std::string("-") : fmt(si)) << " (" << stts.size() << "/"
          << seeds.size() << ") | " << (c.name == s.baseline ? "-" : fmt(fd)) << " | "
          << (c.name == s.baseline ? "-" : fmt(ad)) << " | "
-         << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " |\n";
+         << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " | "
+         << ntk_change << " |\n";
     }
   }
   curves.close();
+  ntk_curves.close();
   summary.close();
   md.close();
-  std::printf("report: %s/{curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
+  std::printf("report: %s/{curves.csv,ntk_curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
               missing
                   ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
                   : "");

@@ -79,6 +79,7 @@ AgentNode::AgentNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pn
   action_pub_ = nh_.advertise<ntk_sac::Action>("action", 10);
   episode_pub_ = nh_.advertise<ntk_sac::EpisodeStats>("episode_stats", 100);
   train_pub_ = nh_.advertise<ntk_sac::TrainStats>("train_stats", 100);
+  ntk_pub_ = nh_.advertise<ntk_sac::NtkStats>("ntk_stats", 100);
   load_srv_ = pnh_.advertiseService("load_critic", &AgentNode::on_load_critic, this);
   save_srv_ = pnh_.advertiseService("save_checkpoint", &AgentNode::on_save_checkpoint, this);
   start_srv_ = pnh_.advertiseService("start", &AgentNode::on_start, this);
@@ -171,6 +172,21 @@ void AgentNode::create_loop(const ntk_sac::TaskInfo& info) {
     m.entropy = r.entropy;
     m.steps_per_second = r.steps_per_second;
     train_pub_.publish(m);
+  };
+  loop_->on_ntk = [this](const sac::NtkRecord& r) {
+    ntk_sac::NtkStats m;
+    m.header.stamp = answered_stamp_;
+    m.step = std::uint64_t(r.step);
+    m.updates = std::uint64_t(r.updates);
+    m.metrics.n = std::uint32_t(r.metrics.n);
+    m.metrics.mean_diagonal = r.metrics.mean_diagonal;
+    m.metrics.mean_abs_offdiagonal = r.metrics.mean_abs_off_diagonal;
+    m.metrics.ratio = r.metrics.ratio;
+    m.metrics.condition_fraction = r.metrics.condition7_fraction;
+    m.metrics.effective_rank = r.metrics.effective_rank;
+    m.td_interference = r.td_interference;
+    m.td_interference_ratio = r.td_interference_ratio;
+    ntk_pub_.publish(m);
   };
   loop_->on_eval = [](const sac::EvalRecord& r) {
     ROS_INFO("agent_node: step %lld, eval return %.1f over %zu episodes",

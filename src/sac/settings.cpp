@@ -115,6 +115,14 @@ template <typename T>
 Check<T> non_negative() {
   return [](const T& v) { return v >= 0 ? "" : "must be >= 0 (got " + format(v) + ")"; };
 }
+template <typename T>
+Check<T> between(T lo, T hi) {
+  return [=](const T& v) {
+    return v >= lo && v <= hi
+               ? ""
+               : "must be in [" + format(lo) + ", " + format(hi) + "] (got " + format(v) + ")";
+  };
+}
 Check<double> within(double lo, double hi, bool open_lo, bool open_hi) {
   return [=](const double& v) {
     const bool ok = (open_lo ? v > lo : v >= lo) && (open_hi ? v < hi : v <= hi);
@@ -239,6 +247,15 @@ std::vector<Setting> make_table() {
       make(
           "log_every", "training steps between train.csv rows (and train_stats messages)",
           [](auto& c) -> auto& { return c.log_every; }, positive<I64>()),
+      make(
+          "ntk_every",
+          "updates between rows of ntk.csv, the critic's NTK and TD interference on a fixed "
+          "probe (0: no monitoring)",
+          [](auto& c) -> auto& { return c.ntk_every; }, non_negative<I64>()),
+      make(
+          "ntk_probe",
+          "transitions of the NTK probe, drawn from the replay buffer when the first update is due",
+          [](auto& c) -> auto& { return c.ntk_probe; }, between<int>(2, 4096)),
       make(
           "progress_seconds", "seconds between progress lines",
           [](auto& c) -> auto& { return c.progress_seconds; }, non_negative<double>(), resumable),

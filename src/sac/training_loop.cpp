@@ -223,10 +223,12 @@ void TrainingLoop::start_fresh() {
   write_file(out / "eval.csv", eval_header(config_.eval_episodes) + "\n");
   write_file(out / "train.csv", std::string(kTrainHeader) + "\n");
   write_file(out / "episodes.csv", std::string(kEpisodesHeader) + "\n");
+  if (config_.ntk_every > 0) write_file(out / "ntk.csv", std::string(kNtkHeader) + "\n");
   save_critic_init();
   eval_csv_.open(out / "eval.csv", std::ios::app);
   train_csv_.open(out / "train.csv", std::ios::app);
   episodes_csv_.open(out / "episodes.csv", std::ios::app);
+  if (config_.ntk_every > 0) ntk_csv_.open(out / "ntk.csv", std::ios::app);
 }
 
 void TrainingLoop::save_critic_init() {
@@ -275,6 +277,14 @@ void TrainingLoop::resume() {
   rows_eval_ = get("rows_eval", 0, kMax);
   rows_train_ = get("rows_train", 0, kMax);
   rows_episodes_ = get("rows_episodes", 0, kMax);
+  if (config_.ntk_every > 0) {
+    rows_ntk_ = get("rows_ntk", 0, kMax);
+    next_ntk_ = get("next_ntk", 0, kMax);
+    if (get("ntk_probe", 0, 1) == 1) {
+      probe_.emplace();
+      probe_->read_from(st, "loop.ntk_probe.", shape_.obs_dim, shape_.action_dim);
+    }
+  }
   stat_count_ = get("stat_count", 0, kMax);
   actor_stat_count_ = get("actor_stat_count", 0, kMax);
   episode_return_ = unhex("episode_return", st.meta("loop.episode_return"));
@@ -302,12 +312,14 @@ void TrainingLoop::resume() {
   keep_rows(out / "eval.csv", rows_eval_, eval_header(config_.eval_episodes));
   keep_rows(out / "train.csv", rows_train_, kTrainHeader);
   keep_rows(out / "episodes.csv", rows_episodes_, kEpisodesHeader);
+  if (config_.ntk_every > 0) keep_rows(out / "ntk.csv", rows_ntk_, kNtkHeader);
   TrainConfig used = config_;
   used.threads = config_.resolved_threads();
   write_file(out / "config.yaml", to_yaml(used));
   eval_csv_.open(out / "eval.csv", std::ios::app);
   train_csv_.open(out / "train.csv", std::ios::app);
   episodes_csv_.open(out / "episodes.csv", std::ios::app);
+  if (config_.ntk_every > 0) ntk_csv_.open(out / "ntk.csv", std::ios::app);
   // A longer budget than the finished run's: go on training.
   if (done_ && step_ < config_.steps) done_ = false;
   resumed_ = true;
@@ -377,6 +389,9 @@ TrainingLoop::Request TrainingLoop::decide(const float* observation) {
 void TrainingLoop::learn() {
   if (!learn_pending_) return;
   learn_pending_ = false;
+  if (config_.ntk_every > 0 && step_ >= config_.sac.num_seed_steps && updates_ >= next_ntk_ &&
+      agent_->replay().size() > 0)
+    record_ntk();
   UpdateStats stats;
   if (agent_->update(step_, &stats)) {
     ++updates_;
@@ -440,6 +455,8 @@ TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
   start_episode(episode_ + 1);
   if (!eval_episode_ && step_ >= config_.steps) {
     done_ = true;
+    // The last row: the final critic (critic.safetensors), unless the last row measured it.
+    if (config_.ntk_every > 0 && probe_ && updates_ > next_ntk_ - config_.ntk_every) record_ntk();
     if (files_) save_checkpoint();
     print_progress(true);
     return Request::kDone;
@@ -483,6 +500,22 @@ void TrainingLoop::write_train_row() {
   if (on_train_row) on_train_row(r);
 }
 
+void TrainingLoop::record_ntk() {
+  if (!probe_) {
+    probe_ = draw_ntk_probe(agent_->replay(), config_.ntk_probe, config_.seed);
+    if (files_)
+      save_ntk_probe((fs::path(config_.out) / "ntk_probe.safetensors").string(), *probe_,
+                     config_.task);
+  }
+  NtkRecord r = measure_ntk(*agent_, *probe_);
+  r.step = step_;
+  r.updates = updates_;
+  while (next_ntk_ <= updates_) next_ntk_ += config_.ntk_every;
+  append_row(ntk_csv_, ntk_row(r).c_str());
+  ++rows_ntk_;
+  if (on_ntk) on_ntk(r);
+}
+
 double TrainingLoop::wall_seconds() const {
   return wall_before_ +
          std::chrono::duration<double>(std::chrono::steady_clock::now() - session_start_).count();
@@ -518,6 +551,10 @@ std::string TrainingLoop::save_checkpoint() {
   put("rows_eval", rows_eval_);
   put("rows_train", rows_train_);
   put("rows_episodes", rows_episodes_);
+  put("rows_ntk", rows_ntk_);
+  put("next_ntk", next_ntk_);
+  put("ntk_probe", probe_.has_value());
+  if (probe_) probe_->add_to(st, "loop.ntk_probe.");
   put("stat_count", stat_count_);
   put("actor_stat_count", actor_stat_count_);
   put("eval_returns", std::int64_t(eval_returns_.size()));

@@ -69,7 +69,7 @@ assert a1 != a2, "seeds 1 and 2 share an initial critic"
 PY
 then pass "paired initial critics"; else fail "paired initial critics"; fi
 
-# 4. The report: tables that parse, plots that are not blank.
+# 4. The report: tables that parse, plots that are not blank (learning curves, NTK during training).
 if "$bin" study report "$tmp/a" >"$tmp/report.log" 2>&1; then pass "study report"; else
   fail "study report"; cat "$tmp/report.log" >&2; fi
 if /usr/bin/python3 - "$tmp/a/report" <<'PY'
@@ -83,7 +83,15 @@ for r in rows:
 assert rows[1]["final_diff"] != "" and rows[1]["ntk_ratio_before"] != "nan", rows[1]
 curves = list(csv.DictReader(open(f"{out}/curves.csv")))
 assert len(curves) == 2 * 3, len(curves)  # evaluations at 1000, 2000 and 2500 per condition
-for name in ("cartpole_balance.png", "curves_grid.png"):
+ntk = list(csv.DictReader(open(f"{out}/ntk_curves.csv")))
+# Rows at updates 0, 500, ..., 2000 (the last: the final critic), two metrics, two conditions.
+assert len(ntk) == 2 * 2 * 5, len(ntk)
+assert {r["metric"] for r in ntk} == {"ratio", "td_interference_ratio"}, ntk[0]
+for r in ntk:
+    assert int(r["seeds"]) == 2 and float(r["low"]) <= float(r["mean"]) <= float(r["high"]), r
+assert [int(r["step"]) for r in ntk if r["condition"] == "pretrained" and r["metric"] == "ratio"] \
+    == [500, 1000, 1500, 2000, 2500]
+for name in ("cartpole_balance.png", "curves_grid.png", "cartpole_balance_ntk.png"):
     image = mpimg.imread(f"{out}/{name}")
     assert image.shape[0] > 200 and image.shape[1] > 300, image.shape
     assert image[..., :3].std() > 0.05, f"{name} looks blank"

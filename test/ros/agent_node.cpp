@@ -5,8 +5,11 @@
 #include <ros/ros.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <map>
 #include <random>
@@ -19,6 +22,7 @@
 #include "ntk_sac/EpisodeStats.h"
 #include "ntk_sac/GetTaskInfo.h"
 #include "ntk_sac/LoadCritic.h"
+#include "ntk_sac/NtkStats.h"
 #include "ntk_sac/Observation.h"
 #include "ntk_sac/SaveCheckpoint.h"
 #include "ntk_sac/TrainStats.h"
@@ -58,6 +62,7 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
   Collector<ntk_sac::Action> actions(nh, "action", 100000);
   Collector<ntk_sac::EpisodeStats> episodes(nh, "episode_stats");
   Collector<ntk_sac::TrainStats> train(nh, "train_stats");
+  Collector<ntk_sac::NtkStats> ntk(nh, "ntk_stats");
   ASSERT_TRUE(ros::service::waitForService("/rl/get_task_info", ros::Duration(20)));
   ASSERT_TRUE(ros::service::waitForService("/rl/agent/load_critic", ros::Duration(20)));
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(10);
@@ -151,9 +156,35 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
     EXPECT_GE(std::stoll(st.metadata.at("loop.step")), 1000);
     EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_run");
   }
+  // The NTK monitor: a message per ntk.csv row (ntk_every 200), from the critic before the first
+  // update on, with the values of the row.
+  ASSERT_GE(ntk.wait_for([](const ntk_sac::NtkStats& m) { return m.updates >= 400; }, 20.0), 0);
+  {
+    std::ifstream csv(out + "/ntk.csv");
+    std::string header, row;
+    ASSERT_TRUE(std::getline(csv, header));
+    for (std::size_t i = 0; i < 3; ++i) {
+      ASSERT_TRUE(std::getline(csv, row)) << "ntk.csv row " << i;
+      const ntk_sac::NtkStats m = ntk.at(i);
+      EXPECT_EQ(m.updates, 200 * i);
+      EXPECT_EQ(m.step, 200 + 200 * i);  // the first update is due after the 200 seed steps
+      EXPECT_EQ(m.metrics.n, 64u);
+      EXPECT_TRUE(std::isfinite(m.td_interference));
+      EXPECT_GT(m.metrics.ratio, 0.0);
+      char expected[64];
+      std::snprintf(expected, sizeof expected, "%llu,%llu,",
+                    static_cast<unsigned long long>(m.step),
+                    static_cast<unsigned long long>(m.updates));
+      EXPECT_EQ(row.rfind(expected, 0), 0u) << row;
+      EXPECT_NEAR(std::stod(row.substr(std::strlen(expected))), m.metrics.mean_diagonal,
+                  1e-6 * m.metrics.mean_diagonal)
+          << row;
+    }
+  }
   // The run directory is the one `ntk_sac train` writes.
-  for (const char* file : {"config.yaml", "eval.csv", "train.csv", "episodes.csv",
-                           "critic_init.safetensors", "actor.safetensors"})
+  for (const char* file :
+       {"config.yaml", "eval.csv", "train.csv", "episodes.csv", "critic_init.safetensors",
+        "actor.safetensors", "ntk.csv", "ntk_probe.safetensors"})
     EXPECT_TRUE(fs::is_regular_file(fs::path(out) / file)) << file;
 
   // Lockstep: every action answers an observation of the same (episode, step), once, in order,

@@ -11,6 +11,7 @@ settings:
   eval_every: 1000
   eval_episodes: 2
   log_every: 250
+  ntk_every: 500
 baseline: random_init
 conditions:
   random_init: {}

@@ -12,7 +12,7 @@
 //
 // Parameters: every training setting under its name (sac/settings.h, config/agent.yaml; task and
 // action_repeat default to the simulator's), plus autostart and shutdown_when_done. Topics:
-// episode_stats, train_stats (the loop's records); services: ~load_critic,
+// episode_stats, train_stats, ntk_stats (the loop's records); services: ~load_critic,
 // ~save_checkpoint, ~start. A checkpoint is saved at the end, every checkpoint_every steps and on
 // SIGINT. A fatal error (a critic of the wrong architecture, a run directory of other settings)
 // ends the node with exit code 1.
@@ -27,6 +27,7 @@
 
 #include "ntk_sac/Action.h"
 #include "ntk_sac/LoadCritic.h"
+#include "ntk_sac/NtkStats.h"
 #include "ntk_sac/Observation.h"
 #include "ntk_sac/SaveCheckpoint.h"
 #include "ntk_sac/TaskInfo.h"
@@ -66,7 +67,7 @@ class AgentNode {
   bool autostart_ = true, shutdown_when_done_ = true;
   std::unique_ptr<sac::TrainingLoop> loop_;
   ros::Subscriber info_sub_, obs_sub_;
-  ros::Publisher action_pub_, episode_pub_, train_pub_;
+  ros::Publisher action_pub_, episode_pub_, train_pub_, ntk_pub_;
   ros::ServiceServer load_srv_, save_srv_, start_srv_;
   ros::ServiceClient reset_client_;
   ros::WallTimer waiting_timer_;

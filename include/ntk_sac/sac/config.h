@@ -60,6 +60,8 @@ struct TrainConfig {
   std::int64_t checkpoint_every = 10000;
   bool checkpoint_replay = true;  ///< the replay buffer in checkpoint.safetensors (exact resume)
   std::int64_t log_every = 1000;
+  std::int64_t ntk_every = 5000;  ///< updates between ntk.csv rows (sac/ntk_monitor.h); 0: none
+  int ntk_probe = 64;             ///< transitions of the NTK probe
   double progress_seconds = 10;
   int threads = 0;  ///< 0: default_threads(sac)
   SacConfig sac;

@@ -15,6 +15,9 @@
 //   eval.csv                 step, mean_return, return_1..return_E
 //   train.csv                step, episode, episode_return, means of the losses over log_every
 //   episodes.csv             episode, step, return, length, eval, wall_s (one row per episode)
+//   ntk.csv                  the critic's NTK metrics and TD interference on a fixed probe every
+//                            ntk_every updates, from before the first to the last (ntk_monitor.h)
+//   ntk_probe.safetensors    that probe (`ntk_sac ntk --probe` reads it)
 //   checkpoint.safetensors   everything needed to resume exactly (agent, optimisers, replay,
 //                            generators, loop state, the current episode's actions), atomic
 //   critic.safetensors       the double critic (save_critic format) and actor.safetensors
@@ -37,6 +40,7 @@
 
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/config.h"
+#include "ntk_sac/sac/ntk_monitor.h"
 
 namespace ntk_sac::tasks {
 class Task;
@@ -122,6 +126,7 @@ class TrainingLoop {
   std::function<void(const EpisodeRecord&)> on_episode;
   std::function<void(const TrainRecord&)> on_train_row;
   std::function<void(const EvalRecord&)> on_eval;
+  std::function<void(const NtkRecord&)> on_ntk;
 
   bool resumed() const { return resumed_; }
   bool done() const { return done_; }
@@ -147,6 +152,7 @@ class TrainingLoop {
   Request end_episode(bool cut);
   void start_episode(std::int64_t episode);
   void write_train_row();
+  void record_ntk();
   void save_critic_init();
   void print_progress(bool force);
   double wall_seconds() const;
@@ -177,8 +183,10 @@ class TrainingLoop {
   double stat_sums_[6] = {};            ///< critic_loss, mean_q, alpha | actor_loss, alpha_loss,
                                         ///< entropy: sums since the last train.csv row
   std::int64_t stat_count_ = 0, actor_stat_count_ = 0;
-  std::int64_t rows_eval_ = 0, rows_train_ = 0, rows_episodes_ = 0;  ///< rows written
-  double wall_before_ = 0;  ///< seconds spent in earlier sessions of the run
+  std::int64_t rows_eval_ = 0, rows_train_ = 0, rows_episodes_ = 0, rows_ntk_ = 0;  ///< written
+  std::int64_t next_ntk_ = 0;      ///< updates at which the next ntk.csv row is due
+  std::optional<NtkProbe> probe_;  ///< drawn when the first update is due
+  double wall_before_ = 0;         ///< seconds spent in earlier sessions of the run
 
   // Not saved.
   bool learn_pending_ = false;
@@ -187,7 +195,7 @@ class TrainingLoop {
   std::vector<float> replay_last_obs_;  ///< last_obs_ of the checkpoint, checked after replay
   Eigen::VectorXf action_;
   std::optional<EvalRecord> last_eval_;
-  std::ofstream eval_csv_, train_csv_, episodes_csv_;
+  std::ofstream eval_csv_, train_csv_, episodes_csv_, ntk_csv_;
   std::chrono::steady_clock::time_point session_start_, last_progress_, last_row_time_;
   std::int64_t last_progress_step_ = 0, last_row_step_ = 0;
 };
