@@ -19,18 +19,18 @@
   <arg name="task" default="cartpole_swingup" doc="task of every simulator (ntk_sac tasks)"/>
   <arg name="seed" default="1" doc="seed of the collection, the initial critic, the pretraining and both runs"/>
   <arg name="max_rate" default="1000" doc="collection steps/s cap, what rosbag record keeps up with (config/sim.yaml)"/>
-  <arg name="episodes" default="10" doc="random-policy episodes collected for pretraining"/>
+  <arg name="episodes" default="20" doc="random-policy episodes collected for pretraining"/>
   <arg name="hidden" default="[256, 256]" doc="hidden widths of actor and critic (and of the pretrained critic)"/>
-  <arg name="activation" default="relu" doc="hidden activation of actor and critic: relu or tanh"/>
+  <arg name="activation" default="tanh" doc="hidden activation of actor and critic: relu or tanh (tanh: the kernel the default pretraining visibly conditions, docs/results/main_job.md)"/>
   <arg name="batch" default="256" doc="transitions per SAC update"/>
   <arg name="steps" default="15000" doc="training environment steps per run"/>
   <arg name="num_seed_steps" default="5000" doc="uniform random steps before the first update"/>
   <arg name="eval_every" default="2500" doc="evaluate after the episode reaching each multiple"/>
   <arg name="eval_episodes" default="5" doc="deterministic episodes per evaluation"/>
-  <arg name="pretrain_epochs" default="10" doc="pretraining epochs; 0: the task preset (100)"/>
+  <arg name="pretrain_epochs" default="100" doc="pretraining epochs; 0: the task preset (100)"/>
   <arg name="pretrain_batch" default="0" doc="pretraining batch; 0: the task preset (1024)"/>
   <!-- Table A.1's lambda (1e-6) diverges within a few steps (docs/pretraining.md) -->
-  <arg name="pretrain_lr" default="3.0e-9" doc="pretraining learning rate; 0: the task preset (1e-6)"/>
+  <arg name="pretrain_lr" default="1.0e-8" doc="pretraining learning rate; 0: the task preset (1e-6, which diverges)"/>
   <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/experiment"
        doc="run directory of the whole experiment; relative: from the directory roslaunch was started in"/>
   <arg name="required" default="true" doc="the launch ends when experiment_node ends (false: for a rostest, which ends it)"/>

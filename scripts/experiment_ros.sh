@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The main job under ROS (what scripts/setup.sh runs after the build): one
 #   roslaunch ntk_sac experiment.launch run_dir:=runs/<task>_<time>
-# on the launch file's small default (cartpole_swingup, 10 random episodes, 256x256 critic, 10
-# pretraining epochs at lr 3e-9, 15k SAC steps per run), then the two learning curves side by
-# side and where the heatmaps and bags are. roslaunch starts its own master, on a free port so
+# on the launch file's small default (cartpole_swingup, 20 random episodes, 256x256 Tanh critic,
+# 100 pretraining epochs at lr 1e-8, 15k SAC steps per run), then the two learning curves side by
+# side (and as learning_curves.png, with the NTK during training) and where the heatmaps and bags
+# are. roslaunch starts its own master, on a free port so
 # that it never joins another user's roscore. Extra arguments go to roslaunch, e.g.
 #   scripts/experiment_ros.sh steps:=30000 episodes:=20 task:=cartpole_balance
 # The same pipeline without ROS is scripts/experiment.sh.
@@ -49,11 +50,12 @@ echo "== NTK of head 1 on the probe pairs (mean |off-diagonal| / mean diagonal: 
 grep -E '^  ntk_(before|after):' "$summary"
 echo "== learning curves (mean eval return; both runs start from critic_init.safetensors)"
 "$(dirname "$0")/print_curves.sh" "$run_dir"
+/usr/bin/python3 "$(dirname "$0")/plot_runs.py" "$run_dir"
 echo "== heatmaps: $run_dir/ntk_before_after.png (before | after)"
 echo "== bags (rosbag info / rosbag play):"
 find "$run_dir" -name '*.bag' | sort | sed 's/^/   /'
 echo "== one seed proves nothing: these two curves are one draw each. To see whether pretraining"
 echo "   helps, and by how much, compare over seeds with confidence intervals (docs/studies.md):"
-echo "   ntk_sac study run docs/results/study/fig2_cartpole_swingup.yaml --dir runs/fig2 --jobs 2"
+echo "   ntk_sac study run docs/results/study/fig2_cartpole_swingup/study.yaml --dir runs/fig2 --jobs 2"
 echo "   ntk_sac study report runs/fig2"
 echo "== done: $run_dir"
