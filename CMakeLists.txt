@@ -184,6 +184,19 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   # The pipeline again with Tanh critics: one more .test of the same test program.
   add_rostest(test/ros/pipeline_tanh.test DEPENDENCIES rostest_pipeline)
+  # pretrain.launch replays a bag of 10000 transitions (10 random episodes, written here by
+  # `ntk_sac collect`) into pretrain_node.
+  set(replay_bag "${CMAKE_CURRENT_BINARY_DIR}/replay_10000.bag")
+  add_custom_command(OUTPUT "${replay_bag}"
+    COMMAND ntk_sac_cli collect --task cartpole_swingup --episodes 10 --seed 1 --out "${replay_bag}"
+    DEPENDS ntk_sac_cli COMMENT "Collecting the replay rostest's bag")
+  add_custom_target(rostest_replay_bag DEPENDS "${replay_bag}")
+  catkin_add_executable_with_gtest(rostest_replay test/ros/replay.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(rostest_replay ntk_sac_ros ${GTEST_LIBRARIES})
+  ntk_sac_ros_target(rostest_replay)
+  add_dependencies(rostest_replay rostest_replay_bag ntk_sac_pretrain_node)
+  add_dependencies(tests rostest_replay)
+  add_rostest(test/ros/replay.test ARGS "bag:=${replay_bag}" DEPENDENCIES rostest_replay)
   add_dependencies(tests ntk_sac_cli)
   # The settings table's copies in docs/ and config/ against the table itself.
   add_test(NAME settings_docs COMMAND ${PROJECT_SOURCE_DIR}/test/cli/settings_docs.sh
@@ -210,6 +223,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME multi_seed_ends COMMAND bash ${PROJECT_SOURCE_DIR}/test/launch/multi_seed_ends.sh
     ${CATKIN_DEVEL_PREFIX})
   set_tests_properties(multi_seed_ends PROPERTIES TIMEOUT 200)
+  # pytorch_reference.launch ends by itself when its budget ends inside an episode (needs PyTorch;
+  # skipped without it).
+  add_test(NAME pytorch_reference_ends COMMAND bash
+    ${PROJECT_SOURCE_DIR}/test/launch/pytorch_reference_ends.sh ${CATKIN_DEVEL_PREFIX})
+  set_tests_properties(pytorch_reference_ends PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)

@@ -6,5 +6,6 @@ activation: relu           # relu | tanh, when a request gives none
 objective: surrogate       # surrogate (J_SUR, Eq. 12) | exact (Eq. 9)
 precision: auto            # auto (double when mu < 1e-4) | float | double
 probe_n: 64                # state-action pairs of the NTK probe batch (metrics before/after)
-buffer_capacity: 1000000   # transitions buffered from `transition` (for requests without bags)
+probe_seed: 0              # the probe is sampled with this seed across the whole experience; -1: the first probe_n (consecutive steps of one episode)
+buffer_capacity: 1000000   # transitions buffered from `transition` (for requests without bags); also the subscriber's queue, so a fast replay loses nothing
 config_dir: ""             # directory of tasks/<task>.yaml presets; "": the package's config/

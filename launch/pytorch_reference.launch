@@ -3,11 +3,13 @@
        ntk_sac's sim_node in lockstep, to compare with `ntk_sac train` on the same task:
          roslaunch ntk_sac pytorch_reference.launch task:=cartpole_balance steps:=30000 seed:=1 \
              out:=/tmp/torch_balance_s1
-       OUT/eval.csv has the columns of `ntk_sac train`. Needs python3-torch, which
+       OUT/eval.csv has the columns of `ntk_sac train`. As there, a budget that ends inside an
+       episode cuts it (the agent resets the simulator) and evaluates. Needs python3-torch, which
        scripts/install_deps.sh installs with its bench option. -->
   <arg name="task" default="cartpole_balance" doc="task of the simulator (ntk_sac tasks)"/>
   <arg name="seed" default="1" doc="seed of the networks, the policy noise and the episodes"/>
   <arg name="steps" default="30000" doc="training environment steps"/>
+  <arg name="num_seed_steps" default="5000" doc="first steps with uniform random actions, before any update"/>
   <arg name="hidden" default="[256, 256]" doc="hidden widths of actor and critic"/>
   <arg name="batch" default="256" doc="transitions per SAC update"/>
   <arg name="eval_every" default="5000" doc="evaluate every this many training steps"/>
@@ -29,6 +31,7 @@
   <node pkg="ntk_sac" type="pytorch_sac_agent.py" name="agent" output="screen" required="true">
     <param name="seed" value="$(arg seed)"/>
     <param name="steps" value="$(arg steps)"/>
+    <param name="num_seed_steps" value="$(arg num_seed_steps)"/>
     <rosparam param="hidden" subst_value="true">$(arg hidden)</rosparam>
     <param name="batch" value="$(arg batch)"/>
     <param name="eval_every" value="$(arg eval_every)"/>

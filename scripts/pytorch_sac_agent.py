@@ -23,6 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from ntk_sac.msg import Action, Observation, TaskInfo
+from ntk_sac.srv import Reset
 
 
 def mlp(inputs, hidden, outputs):
@@ -142,6 +143,9 @@ class Node:
         self.prev = None       # (obs, action) awaiting its reward and next observation
         self.evaluating = 0    # evaluation episodes still to run
         self.eval_returns, self.ret = [], 0.0
+        self.next_eval = self.eval_every  # evaluate after the episode in which step passes it
+        self.answered, self.last_action = None, None  # the last observation answered, and how
+        self.finished = False
         self.start = time.time()
         self.pub = rospy.Publisher("action", Action, queue_size=10)
         rospy.Subscriber("task_info", TaskInfo, self.on_info, queue_size=1)
@@ -154,8 +158,11 @@ class Node:
             self.act_dim = msg.action_dim
 
     def on_obs(self, msg):
-        done = self.step >= self.steps and not self.evaluating
-        if self.agent is None or done and not msg.episode_over:
+        if self.agent is None or self.finished:
+            return
+        if (msg.episode, msg.step) == self.answered:
+            # sim_node resends an observation it got no action for (resend_period): answer again.
+            self.pub.publish(self.last_action)
             return
         obs = np.asarray(msg.observation, np.float32)
         if msg.step > 0:
@@ -164,6 +171,14 @@ class Node:
                 self.buf.add(self.prev[0], self.prev[1], msg.reward, obs)
         if msg.episode_over:
             self.episode_end()
+            return
+        if not self.evaluating and self.step >= self.steps:
+            # The budget ends inside an episode (steps not a multiple of its length): cut it, as
+            # `ntk_sac train` does, and start the evaluation episodes with a reset (lockstep
+            # sim_node would otherwise wait for this step's action forever).
+            self.episode_end()
+            if not self.finished:
+                self.reset_simulator()
             return
         if self.evaluating:
             action = self.agent.act(obs, True)
@@ -175,7 +190,21 @@ class Node:
                 self.agent.update(self.buf, self.step)
             self.prev = (obs, action)
             self.step += 1
-        self.pub.publish(Action(episode=msg.episode, step=msg.step, action=action.tolist()))
+        self.answered = (msg.episode, msg.step)
+        self.last_action = Action(episode=msg.episode, step=msg.step, action=action.tolist())
+        self.pub.publish(self.last_action)
+
+    def reset_simulator(self):
+        rospy.wait_for_service("reset", timeout=30)
+        response = rospy.ServiceProxy("reset", Reset)()
+        if not response.success:
+            rospy.logfatal("pytorch_sac_agent: could not reset the simulator: %s", response.message)
+            self.finish("the simulator refused the reset")
+
+    def finish(self, why):
+        self.finished = True
+        self.csv.close()
+        rospy.signal_shutdown(why)
 
     def episode_end(self):
         self.prev = None
@@ -190,11 +219,13 @@ class Node:
                               time.time() - self.start)
                 self.eval_returns = []
                 if self.step >= self.steps:
-                    rospy.signal_shutdown("done")
-        elif self.step % self.eval_every == 0 or self.step >= self.steps:
+                    self.finish("done")
+        elif self.step >= self.next_eval or self.step >= self.steps:
             self.evaluating = self.eval_episodes
+            while self.next_eval <= self.step:
+                self.next_eval += self.eval_every
             if not self.evaluating and self.step >= self.steps:
-                rospy.signal_shutdown("done")
+                self.finish("done")
         self.ret = 0.0
 
 

@@ -176,8 +176,10 @@ void add_pretrain_options(CLI::App& sub, PretrainArgs& a) {
       ->capture_default_str();
   sub.add_option("--probe-n", a.c.probe_n, "State-action pairs of the NTK probe")
       ->capture_default_str();
-  sub.add_option("--probe-shuffle", a.c.probe_seed,
-                 "Sample the probe with this seed (default: the first pairs)");
+  sub.add_option("--probe-seed,--probe-shuffle", a.c.probe_seed,
+                 "Sample the probe with this seed across the whole experience; -1: the first "
+                 "probe-n transitions (consecutive steps of one episode)")
+      ->capture_default_str();
   sub.add_option("--threads", a.threads, "BLAS threads (0: the library's default)");
   sub.add_flag("--json", a.json,
                "Print one JSON object with the config, NTK before/after, "
@@ -245,6 +247,7 @@ void print_pretrain_result(const pretrain::PretrainResult& r, bool json) {
     print_metrics_row("Q" + std::to_string(h + 1) + " before", r.before[h]);
     print_metrics_row("Q" + std::to_string(h + 1) + " after", r.after[h]);
   }
+  std::printf("pretrain: NTK probe %s\n", r.probe.c_str());
   std::printf("pretrain: %lld steps per head in %.1f s -> %s\n",
               static_cast<long long>(r.steps_per_head), r.seconds, r.checkpoint.c_str());
 }
@@ -292,7 +295,7 @@ void add_ntk(CLI::App& app) {
     std::vector<std::string> critics, bags;
     std::string topic, csv, png;
     int n = 64, head = 1, cell = 0;
-    std::int64_t shuffle = -1;
+    std::int64_t shuffle = 0;
     double gamma = 0.99, delta = 0.01;
     bool json = false;
   };
@@ -311,7 +314,9 @@ void add_ntk(CLI::App& app) {
   sub->add_option("--n", a->n, "Number of state-action pairs")->capture_default_str();
   sub->add_option("--head", a->head, "Q head: 1 or 2")->capture_default_str();
   sub->add_option("--shuffle", a->shuffle,
-                  "Sample the pairs with this seed (default: the first n)");
+                  "Sample the pairs with this seed across the whole experience (as `pretrain "
+                  "--probe-seed`); -1: the first n")
+      ->capture_default_str();
   sub->add_option("--gamma", a->gamma, "Discount of Theorem 1's condition (7)")
       ->capture_default_str();
   sub->add_option("--delta", a->delta, "Threshold of the effective rank srank_delta")
@@ -329,8 +334,10 @@ void add_ntk(CLI::App& app) {
     const pretrain::Experience e = load_bags(a->bags, a->topic, 0, "");
     const auto idx = pretrain::probe_indices(e, a->n, a->shuffle);
     const nn::MatrixD x = pretrain::gather_rows<double>(e.state_action, idx);
+    const std::string probe = pretrain::describe_probe(e, a->n, a->shuffle);
     std::vector<nn::MatrixD> kernels;
     nlohmann::json out = nlohmann::json::array();
+    if (!a->json) std::printf("pairs: %s\n", probe.c_str());
     if (!a->json) print_metrics_header();
     for (std::size_t i = 0; i < a->critics.size(); ++i) {
       pretrain::DoubleCritic<double> c;
@@ -349,6 +356,7 @@ void add_ntk(CLI::App& app) {
         auto j = pretrain::to_json(m);
         j["critic"] = a->critics[i];
         j["head"] = a->head;
+        j["probe"] = probe;
         out.push_back(j);
       } else {
         print_metrics_row(a->critics[i], m);

@@ -52,6 +52,47 @@ Experience make_experience(const std::vector<Transition>& transitions, std::int6
   return e;
 }
 
+std::vector<Transition> unique_steps(const std::vector<Transition>& transitions, StepAudit* audit) {
+  StepAudit a;
+  std::vector<Transition> out;
+  out.reserve(transitions.size());
+  // (source, episode) -> steps received.
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<bool>> seen;
+  for (const Transition& t : transitions) {
+    std::vector<bool>& steps = seen[{t.source, t.episode}];
+    if (t.step >= steps.size()) steps.resize(std::size_t(t.step) + 1, false);
+    if (steps[t.step]) {
+      ++a.duplicates;
+      continue;
+    }
+    steps[t.step] = true;
+    out.push_back(t);
+  }
+  a.episodes = static_cast<std::int64_t>(seen.size());
+  for (const auto& [key, steps] : seen) {
+    for (std::size_t k = 0; k < steps.size(); ++k) {
+      if (steps[k]) continue;
+      std::size_t end = k;
+      while (end + 1 < steps.size() && !steps[end + 1]) ++end;
+      a.missing += static_cast<std::int64_t>(end - k + 1);
+      if (a.first_gap.empty())
+        a.first_gap = "episode " + std::to_string(key.second) +
+                      (end == k ? " step " + std::to_string(k)
+                                : " steps " + std::to_string(k) + "-" + std::to_string(end));
+      k = end;
+    }
+  }
+  if (audit) *audit = a;
+  return out;
+}
+
+std::string describe_probe(const Experience& experience, int n, std::int64_t seed) {
+  const std::int64_t m = std::min<std::int64_t>(std::max(n, 0), experience.num_transitions());
+  const std::string of =
+      std::to_string(m) + " of " + std::to_string(experience.num_transitions()) + " transitions";
+  return seed >= 0 ? "random " + of + " (seed " + std::to_string(seed) + ")" : "first " + of;
+}
+
 std::vector<std::int64_t> probe_indices(const Experience& experience, int n, std::int64_t seed) {
   const std::int64_t total = experience.num_transitions();
   const std::int64_t m = std::min<std::int64_t>(std::max(n, 0), total);

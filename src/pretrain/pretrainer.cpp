@@ -220,6 +220,7 @@ class Run {
     next_.resize(p_count);
     order_.resize(std::size_t(ex.num_pairs()));
     result_.pairs = ex.num_pairs();
+    result_.probe = describe_probe(ex, cfg.probe_n, cfg.probe_seed);
   }
 
   PretrainResult run() {
@@ -484,6 +485,7 @@ nlohmann::json to_json(const PretrainResult& r) {
           {"message", r.message},
           {"config", to_json(r.config)},
           {"pairs", r.pairs},
+          {"probe", r.probe},
           {"steps", r.steps},
           {"steps_per_head", r.steps_per_head},
           {"seconds", r.seconds},

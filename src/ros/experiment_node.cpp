@@ -243,7 +243,8 @@ bool ExperimentNode::pretrain(std::ofstream& summary, const std::string& critic_
   const auto& p = pretrain.response;
   summary << "pretrain:\n  success: " << (p.success ? "true" : "false") << "\n  message: \""
           << p.message << "\"\n  init: " << critic_init << "\n  checkpoint: " << p.checkpoint
-          << "\n  heatmap: " << p.heatmap << "\n  wall_time: " << p.wall_time << "\n";
+          << "\n  heatmap: " << p.heatmap << "\n  wall_time: " << p.wall_time
+          << "\n  pairs: " << p.pairs << "\n  ntk_probe: \"" << p.probe << "\"\n";
   write_metrics(summary, "ntk_before", p.before);
   write_metrics(summary, "ntk_after", p.after);
   summary << std::flush;

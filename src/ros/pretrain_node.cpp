@@ -9,6 +9,7 @@
 
 #include "ntk_sac/PretrainProgress.h"
 #include "ntk_sac/bag/transition_bag.h"
+#include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/ros/params.h"
 #include "ntk_sac/tasks/image.h"
@@ -67,6 +68,7 @@ PretrainNodeParams PretrainNodeParams::from_ros(const ros::NodeHandle& pnh) {
   p.objective = param(pnh, "objective", p.objective);
   p.precision = param(pnh, "precision", p.precision);
   p.probe_n = param(pnh, "probe_n", p.probe_n);
+  p.probe_seed = param(pnh, "probe_seed", static_cast<int>(p.probe_seed));
   p.buffer_capacity = param(pnh, "buffer_capacity", p.buffer_capacity);
   p.config_dir = param(pnh, "config_dir", p.config_dir);
   require(!p.hidden.empty(), pnh, "hidden", "must not be empty");
@@ -75,6 +77,7 @@ PretrainNodeParams PretrainNodeParams::from_ros(const ros::NodeHandle& pnh) {
   pretrain::parse_objective(p.objective);
   pretrain::parse_precision(p.precision);
   require(p.probe_n >= 2, pnh, "probe_n", "must be >= 2");
+  require(p.probe_seed >= -1, pnh, "probe_seed", "must be >= 0 (random) or -1 (the first probe_n)");
   require(p.buffer_capacity >= 0, pnh, "buffer_capacity", "must be >= 0");
   return p;
 }
@@ -98,7 +101,11 @@ PretrainNode::PretrainNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), params_(PretrainNodeParams::from_ros(pnh)) {
   fs::create_directories(params_.output_dir);
   progress_pub_ = pnh_.advertise<ntk_sac::PretrainProgress>("pretrain_progress", 100);
-  transition_sub_ = nh_.subscribe("transition", 10000, &PretrainNode::on_transition, this);
+  // A queue as large as the buffer: a fast replay (rosbag play --immediate) waits in it, never
+  // dropped (roscpp drops the oldest message of a full subscriber queue).
+  transition_sub_ = nh_.subscribe("transition", std::max(1, params_.buffer_capacity),
+                                  &PretrainNode::on_transition, this);
+  clear_service_ = pnh_.advertiseService("clear_buffer", &PretrainNode::on_clear_buffer, this);
   ros::AdvertiseServiceOptions ops = ros::AdvertiseServiceOptions::create<ntk_sac::PretrainCritic>(
       "pretrain_critic",
       [this](ntk_sac::PretrainCritic::Request& req, ntk_sac::PretrainCritic::Response& res) {
@@ -129,10 +136,25 @@ void PretrainNode::on_transition(const ntk_sac::Transition::ConstPtr& t) {
   buffer_.push_back(bag::from_message(*t, 0));
 }
 
+bool PretrainNode::on_clear_buffer(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  std::size_t cleared = 0;
+  {
+    std::lock_guard<std::mutex> lock(buffer_mutex_);
+    cleared = buffer_.size();
+    buffer_.clear();
+    buffer_.shrink_to_fit();
+    buffer_full_warned_ = false;
+  }
+  res.success = true;
+  res.message = "cleared " + std::to_string(cleared) + " buffered transitions";
+  ROS_INFO("pretrain_node: %s", res.message.c_str());
+  return true;
+}
+
 std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
                                   pretrain::PretrainConfig& config,
-                                  pretrain::Experience& experience, std::string& heatmap,
-                                  std::vector<std::string>& warnings) {
+                                  pretrain::Experience& experience, pretrain::StepAudit& audit,
+                                  std::string& heatmap, std::vector<std::string>& warnings) {
   for (double v : {req.a, req.b, req.mu, req.lr}) {
     if (!std::isfinite(v) || v < 0) return "a, b, mu and lr must be finite and >= 0";
   }
@@ -155,8 +177,25 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
     if (heatmap.empty())
       return "heatmap " + req.heatmap + " is outside the output directory " + params_.output_dir;
   }
-  if (!req.init_checkpoint.empty() && !fs::is_regular_file(req.init_checkpoint)) {
-    return "init_checkpoint " + req.init_checkpoint + " does not exist";
+  if (!req.init_checkpoint.empty()) {
+    if (!fs::is_regular_file(req.init_checkpoint))
+      return "init_checkpoint " + req.init_checkpoint + " does not exist";
+    // The checkpoint's architecture is the critic's: a request naming another contradicts it.
+    pretrain::CriticSpec spec;
+    try {
+      spec = pretrain::load_critic<float>(req.init_checkpoint).spec;
+    } catch (const std::exception& e) {
+      return std::string("init_checkpoint: ") + e.what();
+    }
+    const std::vector<int> hidden(req.hidden.begin(), req.hidden.end());
+    if (!hidden.empty() && hidden != spec.hidden)
+      return "hidden " + nn::format_widths(hidden) + " contradicts init_checkpoint " +
+             req.init_checkpoint + ", a critic of hidden " + nn::format_widths(spec.hidden) +
+             " (leave hidden empty to use the checkpoint's)";
+    if (!req.activation.empty() && req.activation != nn::to_string(spec.activation))
+      return "activation " + req.activation + " contradicts init_checkpoint " +
+             req.init_checkpoint + ", a " + nn::to_string(spec.activation) +
+             " critic (leave activation empty to use the checkpoint's)";
   }
   // Experience: bags (through the bag library, every ntk_sac/Transition topic), or the buffer.
   try {
@@ -168,7 +207,16 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
       }
       if (transitions.empty())
         return "no bags given and no transitions buffered from " + transition_sub_.getTopic();
-      experience = pretrain::make_experience(transitions);
+      experience = pretrain::make_experience(pretrain::unique_steps(transitions, &audit));
+      if (audit.missing > 0)
+        warnings.push_back(std::to_string(audit.missing) + " steps missing from " +
+                           std::to_string(audit.episodes) +
+                           " buffered episodes (first: " + audit.first_gap +
+                           "): messages lost on the way; pairs join only consecutive steps");
+      if (audit.duplicates > 0)
+        warnings.push_back(std::to_string(audit.duplicates) +
+                           " buffered (episode, step) received more than once, later copies "
+                           "dropped (call ~clear_buffer between replays)");
     } else {
       bag::ReadOptions options;
       options.topic.clear();  // any topic: rosbag record writes e.g. `transition`
@@ -203,6 +251,7 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
     config.precision = pretrain::parse_precision(params_.precision);
     config.init_path = req.init_checkpoint;
     config.probe_n = params_.probe_n;
+    config.probe_seed = params_.probe_seed;
     config.out_path = output;
     config.metadata["pretrained_by"] = "ntk_sac/pretrain_node";
     config.validate();
@@ -236,15 +285,21 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
   const auto start = std::chrono::steady_clock::now();
   pretrain::PretrainConfig config;
   pretrain::Experience experience;
+  pretrain::StepAudit audit;
   std::string heatmap;
   std::vector<std::string> warnings;
-  const std::string problem = prepare(req, config, experience, heatmap, warnings);
+  const std::string problem = prepare(req, config, experience, audit, heatmap, warnings);
   if (!problem.empty()) {
     res.message = "refused: " + problem;
     ROS_WARN("pretrain_node: %s", res.message.c_str());
     return true;
   }
   for (const auto& w : warnings) ROS_WARN("pretrain_node: %s", w.c_str());
+  res.transitions = static_cast<std::uint64_t>(experience.num_transitions());
+  res.pairs = static_cast<std::uint64_t>(experience.num_pairs());
+  res.missing_steps = static_cast<std::uint64_t>(audit.missing);
+  res.repeated_steps = static_cast<std::uint64_t>(audit.duplicates);
+  res.probe = pretrain::describe_probe(experience, config.probe_n, config.probe_seed);
   ROS_INFO("pretrain_node: %lld pairs of %s, a %g b %g mu %g lr %g, %d epochs of batch %d -> %s",
            static_cast<long long>(experience.num_pairs()), experience.task.c_str(), config.a,
            config.b, config.mu, config.lr, config.epochs, config.batch, config.out_path.c_str());

@@ -90,6 +90,11 @@ json_check "$tmp/preset.json" "j['config']['lr'] == 7e-9 and j['config']['a'] ==
   "pretrain: the preset over the defaults"
 json_check "$tmp/preset.json" "j['steps_per_head'] == 2 * -(-j['pairs'] // 256) and j['steps'] == 2 * j['steps_per_head']" \
   "pretrain: steps per head = epochs x ceil(pairs / batch)"
+json_check "$tmp/preset.json" "j['probe'].startswith('random 8 of ') and j['probe'].endswith(' transitions (seed 0)') and j['config']['probe_seed'] == 0" \
+  "pretrain: the NTK probe is sampled across the experience by default, and says so"
+expect_status 0 "pretrain --probe-seed -1" -- pretrain --epochs 0 --probe-seed -1 --out "$tmp/first.safetensors"
+json_check "$tmp/out" "j['probe'].startswith('first 8 of ') and j['config']['probe_seed'] == -1" \
+  "pretrain --probe-seed -1: the first transitions, as stated"
 expect_status 0 "pretrain with --lr and --a 0" -- pretrain --lr 2e-9 --a 0 --out "$tmp/flags.safetensors"
 cp "$tmp/out" "$tmp/flags.json"
 json_check "$tmp/flags.json" "j['config']['lr'] == 2e-9 and j['config']['a'] == 0 and j['config']['epochs'] == 2" \
@@ -108,6 +113,8 @@ expect_status 0 "ntk --json --png --csv" -- "$bin" ntk --critic "$tmp/preset.saf
 cp "$tmp/out" "$tmp/ntk.json"
 json_check "$tmp/ntk.json" "j['n'] == 8 and all(k in j for k in ('mean_diagonal', 'mean_abs_off_diagonal', 'ratio', 'effective_rank', 'critic', 'head'))" \
   "ntk --json: the documented keys"
+json_check "$tmp/ntk.json" "j['probe'] == json.load(open('$tmp/preset.json'))['probe']" \
+  "ntk: the same default probe as pretrain's"
 [ -s "$tmp/K.png" ] && [ "$(wc -l <"$tmp/K.csv")" -eq 8 ] && pass "ntk wrote the PNG and an 8-row CSV" || fail "ntk outputs"
 expect_status 2 "ntk --png into a missing directory" -- "$bin" ntk --critic "$tmp/preset.safetensors" --bag "$bag" --png "$tmp/missing/K.png"
 grep -q -- "--png" "$tmp/err" || fail "ntk --png: the message does not name the option"

@@ -70,6 +70,48 @@ TEST(Experience, ProbeIndices) {
   EXPECT_EQ(probe_indices(e, 500, -1).size(), 50u);
 }
 
+TEST(Experience, UniqueStepsDropsRepeatsAndCountsGaps) {
+  // Episode 0: steps 0-9 with 3 and 5-6 lost and step 2 received twice; source 1 reuses episode
+  // 0 (not a repeat); episode 2 starts at step 1 (step 0 lost).
+  std::vector<Transition> ts;
+  for (std::uint32_t k = 0; k < 10; ++k) {
+    if (k == 3 || k == 5 || k == 6) continue;
+    ts.push_back(make(0, 0, k, float(k)));
+    if (k == 2) ts.push_back(make(0, 0, k, 99.0f));
+  }
+  ts.push_back(make(1, 0, 0, 50));
+  ts.push_back(make(1, 0, 1, 51));
+  ts.push_back(make(0, 2, 1, 71));
+  ts.push_back(make(0, 2, 2, 72));
+  StepAudit audit;
+  const std::vector<Transition> unique = unique_steps(ts, &audit);
+  EXPECT_EQ(audit.episodes, 3);
+  EXPECT_EQ(audit.duplicates, 1);
+  EXPECT_EQ(audit.missing, 4);
+  EXPECT_EQ(audit.first_gap, "episode 0 step 3");
+  ASSERT_EQ(unique.size(), ts.size() - 1);
+  EXPECT_FLOAT_EQ(unique[2].observation[0], 2.0f);  // the first copy is kept
+  // Pairs only across consecutive steps: episode 0 (0,1), (1,2), (7,8), (8,9); source 1's
+  // (0,1); episode 2's (1,2).
+  EXPECT_EQ(make_experience(unique).num_pairs(), 6);
+  // Without repeats the whole stream is kept, in order.
+  StepAudit clean;
+  EXPECT_EQ(unique_steps(unique, &clean).size(), unique.size());
+  EXPECT_EQ(clean.duplicates, 0);
+}
+
+TEST(Experience, ProbeDescription) {
+  std::vector<Transition> ts;
+  for (std::uint32_t i = 0; i < 50; ++i) ts.push_back(make(0, 0, i, float(i)));
+  const auto e = make_experience(ts);
+  EXPECT_EQ(describe_probe(e, 8, 0), "random 8 of 50 transitions (seed 0)");
+  EXPECT_EQ(describe_probe(e, 80, -1), "first 50 of 50 transitions");
+  // The default probe is seeded random across the experience, not its first steps.
+  const PretrainConfig c;
+  EXPECT_GE(c.probe_seed, 0);
+  EXPECT_NE(probe_indices(e, 8, c.probe_seed), probe_indices(e, 8, -1));
+}
+
 TEST(Presets, TableA1FromTheRepositoryConfig) {
   PretrainConfig c;
   ASSERT_TRUE(apply_task_preset("quadruped_run", c)) << config_directory();
@@ -259,7 +301,8 @@ TEST(Pretrain, AscendsTheSurrogateAndWritesALoadableCheckpoint) {
   auto c = load_critic<double>(out);
   EXPECT_EQ(c.metadata.at("pretrain.epochs_done"), "4");
   EXPECT_EQ(c.metadata.at("task"), "toy");
-  const auto probe = gather_rows<double>(e.state_action, probe_indices(e, 16, -1));
+  EXPECT_EQ(r.probe, describe_probe(e, 16, cfg.probe_seed));
+  const auto probe = gather_rows<double>(e.state_action, probe_indices(e, 16, cfg.probe_seed));
   const auto m = ntk_metrics(ntk(c.q[1], probe));
   EXPECT_DOUBLE_EQ(m.mean_diagonal, r.after[1].mean_diagonal);
   EXPECT_DOUBLE_EQ(m.ratio, r.after[1].ratio);

@@ -192,9 +192,12 @@ TEST(Pipeline, RunsEndToEnd) {
   expect_same_parameters(pretrained, dir / "sac_pretrained" / "critic_init.safetensors");
 
   // The NTK heatmaps before | after: byte for byte the PNG `ntk_sac ntk --critic critic_init
-  // --critic pretrained --bag <experience> --n 64 --png` draws (64: pretrain_node's probe_n).
+  // --critic pretrained --bag <experience> --n 64 --png` draws (64: pretrain_node's probe_n; both
+  // sample with seed 0 by default).
   const fs::path png = dir / "ntk_before_after.png";
   EXPECT_EQ(s["pretrain"]["heatmap"].as<std::string>(), png.string());
+  EXPECT_EQ(s["pretrain"]["ntk_probe"].as<std::string>().rfind("random 64 of ", 0), 0u)
+      << s["pretrain"]["ntk_probe"].as<std::string>();
   ASSERT_TRUE(fs::is_regular_file(png));
   {
     ntk_sac::bag::ReadOptions any_topic;
@@ -202,7 +205,7 @@ TEST(Pipeline, RunsEndToEnd) {
     const auto e =
         ntk_sac::bag::read_experience({s["collect"]["bag"].as<std::string>()}, any_topic);
     const auto x = ntk_sac::pretrain::gather_rows<double>(
-        e.state_action, ntk_sac::pretrain::probe_indices(e, 64, -1));
+        e.state_action, ntk_sac::pretrain::probe_indices(e, 64, 0));
     auto before = ntk_sac::pretrain::load_critic<double>(init.string());
     auto after = ntk_sac::pretrain::load_critic<double>(pretrained.string());
     const fs::path want = dir / "ntk_before_after_from_files.png";

@@ -170,9 +170,13 @@ TEST_F(PretrainNodeTest, CheckpointMetricsAreThoseOfNtk) {
     EXPECT_TRUE(std::isfinite(v));
   EXPECT_EQ(srv.response.before.n, 16u);  // the node's probe_n
 
-  // What `ntk_sac ntk --critic <checkpoint> --bag <bag> --n 16` computes (head 1, first 16 pairs).
+  // What `ntk_sac ntk --critic <checkpoint> --bag <bag> --n 16` computes (head 1, 16 pairs
+  // sampled with seed 0 across the bag: the node's default probe_seed, as the response says).
   const ntk_sac::pretrain::Experience e = ntk_sac::bag::read_experience({small_bag_});
-  const auto idx = ntk_sac::pretrain::probe_indices(e, 16, -1);
+  EXPECT_EQ(srv.response.probe, "random 16 of 400 transitions (seed 0)");
+  EXPECT_EQ(srv.response.transitions, 400u);
+  EXPECT_EQ(srv.response.pairs, static_cast<std::uint64_t>(e.num_pairs()));
+  const auto idx = ntk_sac::pretrain::probe_indices(e, 16, 0);
   const auto x = ntk_sac::pretrain::gather_rows<double>(e.state_action, idx);
   auto critic = ntk_sac::pretrain::load_critic<double>(srv.response.checkpoint);
   EXPECT_EQ(critic.spec.hidden, (std::vector<int>{32, 32}));
@@ -402,6 +406,44 @@ TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {
   }
 }
 
+TEST_F(PretrainNodeTest, HiddenOrActivationContradictingInitCheckpointRefused) {
+  // A 32x32 relu critic, saved without pretraining (epochs 0, named in `given`).
+  ntk_sac::PretrainCritic init = small_request("init_32x32.safetensors");
+  init.request.epochs = 0;
+  init.request.given = {"epochs"};
+  ASSERT_TRUE(ros::service::call(kService, init));
+  ASSERT_TRUE(init.response.success) << init.response.message;
+  const std::string path = init.response.checkpoint;
+  {
+    auto srv = small_request("contradicts_hidden.safetensors");
+    srv.request.init_checkpoint = path;
+    srv.request.hidden = {64, 64};
+    expect_refused(
+        srv, "hidden 64,64 contradicts init_checkpoint " + path + ", a critic of hidden 32,32");
+  }
+  {
+    auto srv = small_request("contradicts_activation.safetensors");
+    srv.request.init_checkpoint = path;
+    srv.request.activation = "tanh";
+    expect_refused(srv, "activation tanh contradicts init_checkpoint " + path + ", a relu critic");
+  }
+  {
+    auto srv = small_request("not_a_critic.safetensors");
+    srv.request.init_checkpoint = small_bag_;
+    expect_refused(srv, "init_checkpoint: ");
+  }
+  // The checkpoint's own architecture, given or left empty, is accepted.
+  for (const std::vector<std::uint32_t>& hidden :
+       {std::vector<std::uint32_t>{32, 32}, std::vector<std::uint32_t>{}}) {
+    auto srv = small_request("from_init.safetensors");
+    srv.request.init_checkpoint = path;
+    srv.request.hidden = hidden;
+    srv.request.activation = hidden.empty() ? "" : "relu";
+    ASSERT_TRUE(ros::service::call(kService, srv));
+    EXPECT_TRUE(srv.response.success) << srv.response.message;
+  }
+}
+
 TEST_F(PretrainNodeTest, NamespacedAndTruncatedBagsAreRead) {
   // On another topic than /transition (rosbag record in ns collect writes `transition`), then cut
   // short: the bag library reads what it can, and the response carries its warning.
@@ -447,8 +489,8 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
   const std::string bag = dir_ + "/buffered.bag";
   write_bag(bag, ts);
   const ntk_sac::pretrain::Experience e = ntk_sac::bag::read_experience({bag});
-  const auto x = ntk_sac::pretrain::gather_rows<double>(
-      e.state_action, ntk_sac::pretrain::probe_indices(e, 16, -1));
+  const auto x = ntk_sac::pretrain::gather_rows<double>(e.state_action,
+                                                        ntk_sac::pretrain::probe_indices(e, 16, 0));
   auto critic = ntk_sac::pretrain::load_critic<double>(srv.response.checkpoint);
   expect_metrics(srv.response.after,
                  ntk_sac::pretrain::ntk_metrics(ntk_sac::pretrain::ntk(critic.q[0], x)));

@@ -53,9 +53,28 @@ struct Experience {
 Experience make_experience(const std::vector<Transition>& transitions,
                            std::int64_t* mismatched = nullptr);
 
-/// Row indices of n state-action pairs for an NTK: the first n (seed < 0) or n sampled without
-/// replacement with `seed`. n is capped at num_transitions().
+/// What a stream of transitions lacks or repeats, per (source, episode): messages lost or replayed
+/// twice on the way (e.g. `rosbag play` into pretrain_node).
+struct StepAudit {
+  std::int64_t episodes = 0;    ///< distinct (source, episode)
+  std::int64_t missing = 0;     ///< steps absent below an episode's last received step
+  std::int64_t duplicates = 0;  ///< (source, episode, step) received again (later copies dropped)
+  std::string first_gap;        ///< e.g. "episode 3 steps 17-19" (empty: none)
+};
+
+/// The transitions with each (source, episode, step) once (the first received), in order; what
+/// was missing or repeated goes to `audit`. A step is missing when a later step of its episode
+/// arrived but it did not (from step 0 on): steps lost after an episode's last received one
+/// cannot be told from an episode still running.
+std::vector<Transition> unique_steps(const std::vector<Transition>& transitions, StepAudit* audit);
+
+/// Row indices of n state-action pairs for an NTK: n sampled without replacement with `seed` across
+/// the whole experience, or the first n (seed < 0; consecutive steps of one episode, highly
+/// correlated). n is capped at num_transitions().
 std::vector<std::int64_t> probe_indices(const Experience& experience, int n, std::int64_t seed);
+/// How probe_indices(experience, n, seed) chooses, for outputs: "random 64 of 10000 transitions
+/// (seed 0)" or "first 64 of 10000 transitions".
+std::string describe_probe(const Experience& experience, int n, std::int64_t seed);
 /// The rows `indices` of experience.state_action, in precision T.
 template <typename T>
 nn::Matrix<T> gather_rows(const nn::MatrixF& rows, const std::vector<std::int64_t>& indices);

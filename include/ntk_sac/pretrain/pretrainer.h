@@ -44,10 +44,11 @@ struct PretrainConfig {
   std::vector<int> hidden{1024, 1024};
   nn::ActivationKind activation = nn::ActivationKind::kReLU;
   std::string init_path;  ///< start from this critic instead of a fresh initialisation
-  // NTK probe: the first probe_n state-action pairs of the experience (or probe_n sampled with
-  // probe_seed >= 0), as `ntk_sac ntk --n probe_n` computes them.
+  // NTK probe: probe_n state-action pairs sampled with probe_seed across the whole experience
+  // (probe_seed < 0: the first probe_n, consecutive steps of one episode), as `ntk_sac ntk --n
+  // probe_n --shuffle probe_seed` computes them.
   int probe_n = 64;
-  std::int64_t probe_seed = -1;
+  std::int64_t probe_seed = 0;
   /// Saved after the initialisation and after every epoch (atomically), so a diverged or
   /// cancelled run leaves its last finite epoch. Empty: not saved.
   std::string out_path;
@@ -112,6 +113,7 @@ struct PretrainResult {
   std::string checkpoint;           ///< out_path if written
   PretrainConfig config;            ///< as run (architecture of an init file filled in)
   std::int64_t pairs = 0;
+  std::string probe;  ///< how the probe was chosen (describe_probe), e.g. "random 64 of 10000 ..."
   bool ok() const { return status == Status::kDone; }
 };
 

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# ctest `pytorch_reference_ends`: `roslaunch ntk_sac pytorch_reference.launch` with a step budget
+# that ends inside an episode (1500 steps, episodes of 1000) ends by itself, with the evaluations
+# after the episodes in which the step count passed 1000 and at the end, as `ntk_sac train` writes
+# them. Skipped (exit 77) when PyTorch (python3-torch) is not installed.
+# Usage: pytorch_reference_ends.sh DEVEL_PREFIX
+set -eo pipefail
+devel=$1
+export PATH=/usr/bin:$PATH ROS_HOSTNAME=localhost
+if ! /usr/bin/python3 -c 'import torch' 2>/dev/null; then
+  echo "SKIPPED: PyTorch is not installed (scripts/install_deps.sh --bench installs python3-torch)"
+  exit 77
+fi
+# shellcheck disable=SC1091
+source "$devel/setup.bash"
+set -u
+work=$(mktemp -d /tmp/ntk_sac_pytorch_reference_ends.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+export ROS_HOME=${ROS_HOME:-$work/ros_home}
+# A master of its own on a free port (roslaunch starts it), so that no other graph is disturbed.
+port=$(/usr/bin/python3 -c \
+  'import socket; s = socket.socket(); s.bind(("localhost", 0)); print(s.getsockname()[1])')
+export ROS_MASTER_URI=http://localhost:$port
+
+cd "$work"
+start=$(date +%s)
+status=0
+timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac pytorch_reference.launch task:=cartpole_balance \
+  steps:=1500 num_seed_steps:=1000 eval_every:=1000 eval_episodes:=1 hidden:='[16, 16]' batch:=16 \
+  out:=out >"$work/launch.log" 2>&1 || status=$?
+elapsed=$(($(date +%s) - start))
+failures=0
+fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
+if [ $status -eq 124 ] || [ $status -eq 137 ]; then
+  fail "pytorch_reference.launch did not end by itself within 240 s"
+fi
+/usr/bin/python3 - "$work/out/eval.csv" <<'PY' || fail "eval.csv is not the two evaluations (steps 1000 and 1500)"
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+print("eval.csv:", [(r["step"], r["mean_return"]) for r in rows])
+sys.exit(0 if [r["step"] for r in rows] == ["1000", "1500"]
+         and all(math.isfinite(float(r["mean_return"])) for r in rows) else 1)
+PY
+if [ $failures -ne 0 ]; then
+  echo "--- roslaunch exit $status after ${elapsed}s, the end of its output:"
+  tail -n 40 "$work/launch.log"
+  exit 1
+fi
+echo "pytorch_reference.launch (1500 steps) ended by itself in ${elapsed}s (roslaunch exit $status)"
