@@ -174,7 +174,7 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
       ${GTEST_MAIN_LIBRARIES})
   endforeach()
-  foreach(graph_test agent_node agent_vs_cli pipeline pretrain_node sim_node)
+  foreach(graph_test agent_node agent_vs_cli camera pipeline pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
     ntk_sac_ros_target(rostest_${graph_test})
@@ -213,6 +213,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME slurm COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_slurm.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(slurm PROPERTIES TIMEOUT 300)
+  # A whole-agent checkpoint into pytorch_sac's SACAgent through scripts/load_pytorch_sac.py
+  # (the PyTorch part is skipped without python3-torch).
+  add_test(NAME load_pytorch_sac COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_load_pytorch_sac.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(load_pytorch_sac PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
@@ -257,7 +262,8 @@ endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update.py
-  scripts/check_pytorch.py scripts/plot_study.py scripts/pytorch_sac_agent.py
+  scripts/check_pytorch.py scripts/load_pytorch_sac.py scripts/plot_study.py
+  scripts/pytorch_sac_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh

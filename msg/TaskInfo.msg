@@ -12,7 +12,8 @@ float64 step_duration     # seconds of simulation time per agent step: control_t
 uint32 episode_length     # agent steps per episode
 string world_frame        # tf frame of the MuJoCo world (REP 103: x forward, z up)
 string[] body_frames      # tf frames published for the model's bodies (child frames of world_frame)
-string camera             # MuJoCo camera of the `image` topic
+string camera             # MuJoCo camera of the `camera/image_raw` topic
+string camera_frame       # tf frame of its images (REP 103 optical frame: z forward, x right, y down)
 uint32 image_width
 uint32 image_height
 uint64 seed               # seed of the first episode

@@ -2,8 +2,6 @@
 
 #include <geometry_msgs/TransformStamped.h>
 #include <rosgraph_msgs/Clock.h>
-#include <sensor_msgs/Image.h>
-#include <tf2_msgs/TFMessage.h>
 
 #include <algorithm>
 #include <cmath>
@@ -61,6 +59,11 @@ SimNode::SimNode(ros::NodeHandle nh, ros::NodeHandle pnh)
                                                        ? std::string(name)
                                                        : "body" + std::to_string(b)));
   }
+  if (task_->camera_id() < 0)
+    throw std::invalid_argument("sim_node: task " + params_.task + " has no camera");
+  const int cam_body = model->cam_bodyid[task_->camera_id()];
+  camera_parent_frame_ = cam_body == 0 ? params_.world_frame : body_frames_[cam_body - 1];
+  camera_frame_ = params_.frame_prefix + task_->spec().camera + "_optical_frame";
   action_.resize(task_->action_dim());
   held_action_.assign(task_->action_dim(), 0.0f);
 
@@ -71,9 +74,23 @@ SimNode::SimNode(ros::NodeHandle nh, ros::NodeHandle pnh)
         if (started_ && !done_ && params_.lockstep) publish_observation();
       });
   transition_pub_ = nh_.advertise<ntk_sac::Transition>("transition", 1000);
-  image_pub_ = nh_.advertise<sensor_msgs::Image>("image", 2);
+  image_pub_ = nh_.advertise<sensor_msgs::Image>("camera/image_raw", 2,
+                                                 [this](const ros::SingleSubscriberPublisher& sub) {
+                                                   sensor_msgs::Image image;
+                                                   if (started_ && !done_ && make_image(image))
+                                                     sub.publish(image);
+                                                 });
+  camera_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>(
+      "camera/camera_info", 2, [this](const ros::SingleSubscriberPublisher& sub) {
+        if (started_ && !done_) sub.publish(make_camera_info());
+      });
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
-  if (params_.publish_tf) tf_pub_ = nh_.advertise<tf2_msgs::TFMessage>("/tf", 100);
+  if (params_.publish_tf) {
+    tf_pub_ = nh_.advertise<tf2_msgs::TFMessage>("/tf", 100,
+                                                 [this](const ros::SingleSubscriberPublisher& sub) {
+                                                   if (started_ && !done_) sub.publish(make_tf());
+                                                 });
+  }
   action_sub_ =
       nh_.subscribe("action", 10, &SimNode::on_action, this, ros::TransportHints().tcpNoDelay());
   reset_srv_ = nh_.advertiseService("reset", &SimNode::on_reset, this);
@@ -141,6 +158,7 @@ ntk_sac::TaskInfo SimNode::make_task_info() const {
   info.world_frame = params_.world_frame;
   info.body_frames = body_frames_;
   info.camera = spec.camera;
+  info.camera_frame = camera_frame_;
   info.image_width = params_.image_width;
   info.image_height = params_.image_height;
   info.seed = params_.seed;
@@ -368,9 +386,14 @@ void SimNode::publish_clock() {
 
 void SimNode::publish_tf() {
   if (!params_.publish_tf || tf_pub_.getNumSubscribers() == 0) return;
+  tf_pub_.publish(make_tf());
+}
+
+tf2_msgs::TFMessage SimNode::make_tf() const {
+  const mjModel* model = task_->model();
   const mjData* data = task_->data();
   tf2_msgs::TFMessage msg;
-  msg.transforms.resize(body_frames_.size());
+  msg.transforms.resize(body_frames_.size() + 1);
   const ros::Time stamp = sim_stamp();
   for (std::size_t i = 0; i < body_frames_.size(); ++i) {
     const int b = static_cast<int>(i) + 1;
@@ -387,27 +410,79 @@ void SimNode::publish_tf() {
     t.transform.rotation.y = data->xquat[4 * b + 2];
     t.transform.rotation.z = data->xquat[4 * b + 3];
   }
-  tf_pub_.publish(msg);
+  // The camera's optical frame in its body's frame: R = R_body^T R_cam diag(1, -1, -1) (MuJoCo's
+  // camera axes x right, y up, looking along -z, turned to z forward, y down), from the poses of
+  // this step (a tracking camera moves relative to its body).
+  const int cam = task_->camera_id();
+  const int body = model->cam_bodyid[cam];
+  using Matrix3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+  const Eigen::Map<const Matrix3> body_rotation(data->xmat + 9 * body);
+  const Eigen::Map<const Matrix3> cam_rotation(data->cam_xmat + 9 * cam);
+  const Eigen::Map<const Eigen::Vector3d> body_position(data->xpos + 3 * body);
+  const Eigen::Map<const Eigen::Vector3d> cam_position(data->cam_xpos + 3 * cam);
+  const Eigen::Vector3d position = body_rotation.transpose() * (cam_position - body_position);
+  const Eigen::Matrix3d optical =
+      body_rotation.transpose() * cam_rotation * Eigen::Vector3d(1, -1, -1).asDiagonal();
+  const Eigen::Quaterniond rotation(optical);
+  geometry_msgs::TransformStamped& t = msg.transforms.back();
+  t.header.stamp = stamp;
+  t.header.frame_id = camera_parent_frame_;
+  t.child_frame_id = camera_frame_;
+  t.transform.translation.x = position.x();
+  t.transform.translation.y = position.y();
+  t.transform.translation.z = position.z();
+  t.transform.rotation.x = rotation.x();
+  t.transform.rotation.y = rotation.y();
+  t.transform.rotation.z = rotation.z();
+  t.transform.rotation.w = rotation.w();
+  return msg;
 }
 
 void SimNode::publish_image() {
-  if (render_failed_ || (!params_.render && image_pub_.getNumSubscribers() == 0)) return;
+  if (!params_.render && image_pub_.getNumSubscribers() == 0 &&
+      camera_info_pub_.getNumSubscribers() == 0)
+    return;
+  sensor_msgs::Image image;
+  if (make_image(image)) image_pub_.publish(image);
+  camera_info_pub_.publish(make_camera_info());
+}
+
+bool SimNode::make_image(sensor_msgs::Image& image) {
+  if (render_failed_) return false;
   try {
     const tasks::Image& frame = task_->render(params_.image_width, params_.image_height);
-    sensor_msgs::Image img;
-    img.header.stamp = sim_stamp();
-    img.header.frame_id = params_.frame_prefix + task_->spec().camera;
-    img.width = frame.width;
-    img.height = frame.height;
-    img.encoding = "rgb8";
-    img.is_bigendian = 0;
-    img.step = frame.width * 3;
-    img.data = frame.rgb;
-    image_pub_.publish(img);
+    image.header.stamp = sim_stamp();
+    image.header.frame_id = camera_frame_;
+    image.width = frame.width;
+    image.height = frame.height;
+    image.encoding = "rgb8";
+    image.is_bigendian = 0;
+    image.step = frame.width * 3;
+    image.data = frame.rgb;
+    return true;
   } catch (const std::exception& e) {
     render_failed_ = true;
     ROS_ERROR("sim_node: rendering failed, images disabled: %s", e.what());
+    return false;
   }
+}
+
+sensor_msgs::CameraInfo SimNode::make_camera_info() const {
+  const double fovy = task_->model()->cam_fovy[task_->camera_id()] * M_PI / 180.0;
+  const double f = 0.5 * params_.image_height / std::tan(0.5 * fovy);
+  // Pixel centres at integer coordinates (ROS, OpenCV): the image centre is at (w - 1) / 2.
+  const double cx = 0.5 * (params_.image_width - 1), cy = 0.5 * (params_.image_height - 1);
+  sensor_msgs::CameraInfo info;
+  info.header.stamp = sim_stamp();
+  info.header.frame_id = camera_frame_;
+  info.width = static_cast<std::uint32_t>(params_.image_width);
+  info.height = static_cast<std::uint32_t>(params_.image_height);
+  info.distortion_model = "plumb_bob";
+  info.D.assign(5, 0.0);
+  info.K = {f, 0, cx, 0, f, cy, 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  info.P = {f, 0, cx, 0, 0, f, cy, 0, 0, 0, 1, 0};
+  return info;
 }
 
 }  // namespace ntk_sac::ros_nodes

@@ -262,10 +262,11 @@ void SacAgent::set_critic(const DoubleQCritic& critic) {
 
 void SacAgent::save(nn::SafeTensors& st, bool with_replay) const {
   for (const auto& [k, v] : critic_metadata(critic_.spec())) st.metadata[k] = v;
+  st.metadata["format"] = "ntk_sac.sac_agent";  // the whole agent, not a critic file
   critic_.add_to(st, "critic.");
   critic_target_.add_to(st, "critic_target.");
   actor_.add_to(st, "actor.");
-  st.add("log_alpha", {1}, log_alpha_.data());
+  st.add("log_alpha", {}, log_alpha_.data());  // 0-d, as pytorch_sac's torch.tensor(log(alpha))
   add_adam(st, "critic_optimizer", critic_opt_);
   add_adam(st, "actor_optimizer", actor_opt_);
   add_adam(st, "log_alpha_optimizer", alpha_opt_);
@@ -283,7 +284,12 @@ void SacAgent::load(const nn::SafeTensors& st, bool with_replay) {
   critic_.read_from(st, "critic.");
   critic_target_.read_from(st, "critic_target.");
   actor_.read_from(st, "actor.");
-  st.read("log_alpha", {1}, log_alpha_.data());
+  // Checkpoints written before log_alpha was 0-d hold it with shape [1].
+  const auto& tensors = st.tensors();
+  const auto it = tensors.find("log_alpha");
+  const bool shape_1 = it != tensors.end() && it->second.shape == std::vector<std::int64_t>{1};
+  st.read("log_alpha", shape_1 ? std::vector<std::int64_t>{1} : std::vector<std::int64_t>{},
+          log_alpha_.data());
   read_adam(st, "critic_optimizer", critic_opt_);
   read_adam(st, "actor_optimizer", actor_opt_);
   read_adam(st, "log_alpha_optimizer", alpha_opt_);

@@ -493,7 +493,6 @@ std::string TrainingLoop::save_checkpoint() {
   learn();
   nn::SafeTensors st;
   agent_->save(st, config_.checkpoint_replay);
-  st.metadata["format"] = "ntk_sac.sac_run";
   st.metadata["task"] = config_.task;
   st.metadata["config"] = to_yaml(config_);
   auto put = [&](const char* key, std::int64_t v) {

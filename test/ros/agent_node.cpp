@@ -149,7 +149,7 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
     EXPECT_NO_THROW(agent.load(st, true));
     EXPECT_EQ(st.metadata.at("task"), "cartpole_swingup");
     EXPECT_GE(std::stoll(st.metadata.at("loop.step")), 1000);
-    EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_run");
+    EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_agent");
   }
   // The run directory is the one `ntk_sac train` writes.
   for (const char* file : {"config.yaml", "eval.csv", "train.csv", "episodes.csv",

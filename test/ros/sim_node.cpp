@@ -217,8 +217,11 @@ TEST_F(SimNodeTest, ClockAndTfFollowTheSteps) {
             0);
   const tf2_msgs::TFMessage m = tf.last();
   const ntk_sac::TaskInfo info = info_.at(0);
-  ASSERT_EQ(m.transforms.size(), info.body_frames.size());
-  for (std::size_t i = 0; i < m.transforms.size(); ++i) {
+  // Every body, then the camera's optical frame (a child of the world body here).
+  ASSERT_EQ(m.transforms.size(), info.body_frames.size() + 1);
+  EXPECT_EQ(m.transforms.back().child_frame_id, info.camera_frame);
+  EXPECT_EQ(m.transforms.back().header.frame_id, "world");
+  for (std::size_t i = 0; i < info.body_frames.size(); ++i) {
     const auto& t = m.transforms[i];
     EXPECT_EQ(t.header.frame_id, "world");
     EXPECT_EQ(t.child_frame_id, info.body_frames[i]);
@@ -228,7 +231,7 @@ TEST_F(SimNodeTest, ClockAndTfFollowTheSteps) {
 }
 
 TEST_F(SimNodeTest, ImageOnlyWhenSubscribed) {
-  Collector<sensor_msgs::Image> image(nh_, "image");
+  Collector<sensor_msgs::Image> image(nh_, "camera/image_raw");
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(10);
   while (image.publishers() == 0 && ros::WallTime::now() < end) ros::WallDuration(0.01).sleep();
   ros::WallDuration(0.3).sleep();

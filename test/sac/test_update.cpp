@@ -350,5 +350,40 @@ TEST(SacAgent, SeedStepsAreUniformAndUpdatesWaitForThem) {
   EXPECT_EQ(a1[0], a2[0]);
 }
 
+TEST(SacAgent, SavedAsAWholeAgentWithPytorchSacsShapes) {
+  SacConfig c;
+  c.hidden = {8};
+  c.replay_capacity = 10;
+  SacAgent agent(3, 2, c, 1, 10);
+  agent.set_log_alpha(-1.5f);
+  nn::SafeTensors st;
+  agent.save(st, false);
+  EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_agent");
+  // pytorch_sac's log_alpha is torch.tensor(log(init_temperature)): 0-d.
+  EXPECT_TRUE(st.tensors().at("log_alpha").shape.empty());
+  SacAgent back(3, 2, c, 2, 10);
+  back.load(st, false);
+  EXPECT_EQ(back.log_alpha(), -1.5f);
+  // A checkpoint of the earlier layout, log_alpha of shape [1], still loads.
+  nn::SafeTensors old = st;
+  const float value = -0.25f;
+  old.add("log_alpha", {1}, &value);
+  SacAgent from_old(3, 2, c, 3, 10);
+  from_old.load(old, false);
+  EXPECT_EQ(from_old.log_alpha(), -0.25f);
+  // Any other shape is refused, naming the tensor and both shapes.
+  nn::SafeTensors bad = st;
+  const float two[2] = {0.f, 0.f};
+  bad.add("log_alpha", {2}, two);
+  try {
+    from_old.load(bad, false);
+    ADD_FAILURE() << "a log_alpha of shape [2] was accepted";
+  } catch (const nn::CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("tensor 'log_alpha' has shape [2], expected []"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace ntk_sac::sac

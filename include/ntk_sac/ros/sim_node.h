@@ -6,11 +6,23 @@
 // using /use_sim_time can drive it without deadlock. With `lockstep: false` it runs free at
 // `realtime_factor`, holding the last action.
 //
-// Topics (relative to the node's namespace): observation, transition, task_info (latched), image,
-// /clock, /tf; subscribes to action. Services: reset, get_task_info. Parameters: config/sim.yaml.
+// Topics (relative to the node's namespace): observation, transition, task_info (latched),
+// camera/image_raw and camera/camera_info (image_transport's names), /clock, /tf; subscribes to
+// action. Services: reset, get_task_info. Parameters: config/sim.yaml.
+//
+// The camera: images carry the tf frame `<frame_prefix><camera>_optical_frame`, published on /tf
+// with the bodies as a child of the camera's MuJoCo body (world_frame for the world body) in
+// REP 103's optical convention (z forward, x right, y down; MuJoCo's cameras look along -z with
+// y up). camera_info holds the pinhole intrinsics of MuJoCo's rendering: square pixels,
+// fx = fy = (height / 2) / tan(fovy / 2) (fovy is vertical), the principal point at the image
+// centre, no distortion. A new subscriber of observation, /tf, the image or camera_info gets the
+// current one at once, so an idle lockstep simulator can be inspected.
 #pragma once
 
 #include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <cstdint>
 #include <memory>
@@ -80,7 +92,11 @@ class SimNode {
   void emit_rate_limited();
   void publish_clock();
   void publish_tf();
+  tf2_msgs::TFMessage make_tf() const;
   void publish_image();
+  /// Renders the current state; false if rendering failed (images are then disabled).
+  bool make_image(sensor_msgs::Image& image);
+  sensor_msgs::CameraInfo make_camera_info() const;
   ntk_sac::TaskInfo make_task_info() const;
   ros::Time sim_stamp() const;
 
@@ -88,8 +104,10 @@ class SimNode {
   SimParams params_;
   std::unique_ptr<tasks::Task> task_;
   std::vector<std::string> body_frames_;
+  std::string camera_parent_frame_, camera_frame_;
 
-  ros::Publisher observation_pub_, transition_pub_, task_info_pub_, image_pub_, clock_pub_, tf_pub_;
+  ros::Publisher observation_pub_, transition_pub_, task_info_pub_, image_pub_, camera_info_pub_,
+      clock_pub_, tf_pub_;
   ros::Subscriber action_sub_;
   ros::ServiceServer reset_srv_, info_srv_;
   ros::WallTimer resend_timer_, free_run_timer_, rate_timer_;
