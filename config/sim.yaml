@@ -10,7 +10,7 @@ publish_tf: true           # publish /tf (world -> bodies) when someone subscrib
 tf_every: 1                # publish tf every N agent steps (and after every reset)
 publish_clock: true        # publish /clock (sim time); one simulator per ROS master should do it
 render: false              # render images every step even without subscribers (else only when subscribed)
-image_width: 84            # `image` size (rgb8)
+image_width: 84            # camera/image_raw size (rgb8); camera/camera_info follows it
 image_height: 84
 max_episodes: 0            # 0: run forever; N: stop after N episodes
 auto_reset: true           # start the next episode of the sequence at once; false: wait for a `reset`
