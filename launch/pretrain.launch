@@ -3,9 +3,10 @@
          roslaunch ntk_sac pretrain.launch run_dir:=/tmp/run
          rosservice call /pretrain/pretrain_critic "{bags: ['/tmp/run/experience.bag'], output: 'critic.safetensors'}"
        or, with play:=/tmp/run/experience.bag, rosbag play feeds `transition` and a request with no bags uses it.
-       The replay is lossless: rosbag play waits for pretrain_node's subscription and queues up to
+       The replay is lossless: rosbag play waits for pretrain_node's subscription, queues up to
        1000000 messages (its default, 100, drops messages when it runs ahead), as does the node's
-       subscriber (buffer_capacity). Replaying again adds to the buffer (repeated steps are
+       subscriber (buffer_capacity), and stays alive after the bag (keep-alive: a player that exits
+       drops what it has not sent yet). Replaying again adds to the buffer (repeated steps are
        dropped and reported): empty it first with `rosservice call /pretrain/clear_buffer`. -->
   <arg name="run_dir" default="$(optenv ROS_HOME /tmp)/ntk_sac/pretrain"
        doc="output_dir: outputs go inside it; relative: from the directory roslaunch was started in"/>
@@ -26,5 +27,5 @@
     <param name="activation" value="$(arg activation)"/>
   </node>
   <node if="$(eval play != '')" pkg="rosbag" type="play" name="play" output="screen"
-        args="$(eval '--wait-for-subscribers --queue 1000000 ' + str(play_args) + ' ' + (str(play) if str(play).startswith('/') else env('HOME') + str(play)[1:] if str(play).startswith('~/') else env('PWD') + '/' + str(play)))"/>
+        args="$(eval '--wait-for-subscribers --queue 1000000 --keep-alive ' + str(play_args) + ' ' + (str(play) if str(play).startswith('/') else env('HOME') + str(play)[1:] if str(play).startswith('~/') else env('PWD') + '/' + str(play)))"/>
 </launch>

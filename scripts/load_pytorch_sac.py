@@ -214,8 +214,8 @@ def load_adam(optimizer, params, tensors, meta, name):
 def load_agent(path):
     tensors, meta = read_safetensors(path)
     if "actor.trunk.0.weight" not in tensors or "log_alpha" not in tensors:
-        raise Misfit("%s is not a whole agent (format %s): no actor or log_alpha" %
-                     (path, meta.get("format", "?")))
+        raise Misfit("not a whole agent (format %s): no actor or log_alpha" %
+                     meta.get("format", "?"))
     agent = SACAgent(meta)
     try:
         agent.critic.load_state_dict(under(tensors, "critic."), strict=True)

@@ -41,6 +41,6 @@ grep -q "note: log_alpha of shape \[1\]" "$tmp/old_out" || { echo "FAIL: old lay
 status=0
 /usr/bin/python3 "$load" "$tmp/run/critic.safetensors" 2>"$tmp/err" || status=$?
 cat "$tmp/err"
-[ $status -eq 2 ] && grep -q "is not a whole agent" "$tmp/err" ||
+[ $status -eq 2 ] && grep -q "not a whole agent (format ntk_sac.double_q_critic)" "$tmp/err" ||
   { echo "FAIL: a critic file was not refused (exit $status)"; exit 1; }
 echo "load_pytorch_sac: the whole agent loads into pytorch_sac's SACAgent and resumes training"

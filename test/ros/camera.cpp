@@ -1,8 +1,8 @@
 // rostest: sim_node's camera as a ROS user finds it, through image_transport's names
 // (camera/image_raw, camera/camera_info) and tf2: an idle lockstep simulator gives the current
 // image at once; its frame_id is a REP 103 optical frame on tf; camera_info is MuJoCo's pinhole
-// (fovy, image size); and the cart's tf position, projected with camera_info's K, lands where the
-// rendered image shows the cart.
+// (fovy, image size); and a point of the cart body, placed through tf and projected with
+// camera_info's K, lands where the rendered image shows it.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -141,19 +141,29 @@ TEST_F(CameraTest, ImageTfAndCameraInfoAgree) {
   ASSERT_GE(last, 0) << "no image of the last step";
   const sensor_msgs::Image img = images.at(std::size_t(last));
 
-  // The cart body's origin, through tf and K, onto the image.
+  // The centre of the cart's face towards the camera, a point of the cart body (its box geom is
+  // centred on the body, half depth geom_size[1] along the body's -y), through tf and K onto the
+  // image. (The body's origin itself lies half a box deeper: its projection is ~2.5 px nearer
+  // the image centre than the face the image shows.)
   ASSERT_TRUE(
       tf.canTransform(task.camera_frame, "cart", img.header.stamp, ros::Duration(10.0), &error))
       << error;
   const auto cart = tf.lookupTransform(task.camera_frame, "cart", img.header.stamp);
-  const auto& p = cart.transform.translation;
-  ASSERT_GT(p.z, 0.0) << "the cart is behind the camera";
-  const double u = ci.K[0] * p.x / p.z + ci.K[2];
-  const double v = ci.K[4] * p.y / p.z + ci.K[5];
+  const mjModel* m = model_task->model();
+  const int box = mj_name2id(m, mjOBJ_GEOM, "cart");
+  ASSERT_GE(box, 0);
+  const auto& t = cart.transform.translation;
+  const auto& cq = cart.transform.rotation;
+  const Eigen::Vector3d p = Eigen::Quaterniond(cq.w, cq.x, cq.y, cq.z) *
+                                Eigen::Vector3d(0, -m->geom_size[3 * box + 1], 0) +
+                            Eigen::Vector3d(t.x, t.y, t.z);
+  ASSERT_GT(p.z(), 0.0) << "the cart is behind the camera";
+  const double u = ci.K[0] * p.x() / p.z() + ci.K[2];
+  const double v = ci.K[4] * p.y() / p.z() + ci.K[5];
   const Pixel seen = cart_pixel(img);
   ASSERT_GT(seen.count, 50) << "the cart is not in the image";
   EXPECT_GT(std::abs(u - ci.K[2]), 20.0) << "the cart should have moved off the image centre";
-  EXPECT_NEAR(seen.u, u, 2.0) << "cart at x " << p.x << " depth " << p.z;
+  EXPECT_NEAR(seen.u, u, 2.0) << "cart face at x " << p.x() << " depth " << p.z();
   EXPECT_NEAR(seen.v, v, 2.0);
   std::printf("[ measure  ] cart projected to (%.2f, %.2f), seen at (%.2f, %.2f) (%d px)\n", u, v,
               seen.u, seen.v, seen.count);

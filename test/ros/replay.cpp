@@ -1,12 +1,11 @@
-// rostest: pretrain.launch with play:=BAG, its queue sizes as they are by default (replay.test
-// adds only --immediate, the fastest pacing rosbag play has): every transition of the bag reaches
-// pretrain_node's buffer. Then ~clear_buffer empties it, and a stream with lost and repeated steps
-// is reported as such and paired only across consecutive steps.
+// rostest: pretrain.launch with play:=BAG, its rosbag play options as they are by default
+// (replay.test adds only --immediate, the fastest pacing rosbag play has): every transition of the
+// bag reaches pretrain_node's buffer. Then ~clear_buffer empties it, and a stream with lost and
+// repeated steps is reported as such and paired only across consecutive steps.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 
-#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -19,13 +18,6 @@ namespace {
 
 const char* const kService = "/pretrain/pretrain_critic";
 const char* const kClear = "/pretrain/clear_buffer";
-
-/// Whether a node of that name is registered with the master.
-bool node_running(const std::string& name) {
-  std::vector<std::string> nodes;
-  if (!ros::master::getNodes(nodes)) return true;  // unknown: assume still there
-  return std::find(nodes.begin(), nodes.end(), name) != nodes.end();
-}
 
 ntk_sac::PretrainCritic buffered_request(const std::string& output) {
   ntk_sac::PretrainCritic srv;  // no bags: the buffer
@@ -46,14 +38,24 @@ TEST(Replay, EveryTransitionOfTheBagArrivesAndClearEmptiesTheBuffer) {
   ASSERT_EQ(read.transitions.size(), 10000u) << bag;
 
   ASSERT_TRUE(ros::service::waitForService(kService, ros::Duration(30)));
-  // rosbag play (node /play) ends once it has published the whole bag.
+  // rosbag play stays alive after the bag (pretrain.launch's keep-alive), so the buffer is
+  // asked, with requests of 0 epochs, until it holds the bag or stops growing for 3 s.
+  ntk_sac::PretrainCritic srv;
+  std::uint64_t last = 0;
+  int unchanged = 0;
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(120);
-  while (node_running("/play") && ros::WallTime::now() < end) ros::WallDuration(0.1).sleep();
-  ASSERT_FALSE(node_running("/play")) << "rosbag play did not finish";
-  ros::WallDuration(1.0).sleep();  // the node's subscriber drains its queue
-
-  ntk_sac::PretrainCritic srv = buffered_request("replayed.safetensors");
-  ASSERT_TRUE(ros::service::call(kService, srv));
+  while (ros::WallTime::now() < end) {
+    srv = buffered_request("replayed.safetensors");
+    srv.request.epochs = 0;
+    srv.request.given = {"epochs"};
+    ASSERT_TRUE(ros::service::call(kService, srv));
+    const std::uint64_t got = srv.response.success ? srv.response.transitions : 0;
+    if (got == read.transitions.size()) break;
+    unchanged = got > 0 && got == last ? unchanged + 1 : 0;
+    if (unchanged == 3) break;
+    last = got;
+    ros::WallDuration(1.0).sleep();
+  }
   ASSERT_TRUE(srv.response.success) << srv.response.message;
   EXPECT_EQ(srv.response.transitions, 10000u);
   EXPECT_EQ(srv.response.pairs, static_cast<std::uint64_t>(want.num_pairs()));
