@@ -411,8 +411,12 @@ TEST_F(PretrainNodeTest, HiddenOrActivationContradictingInitCheckpointRefused) {
   ntk_sac::PretrainCritic init = small_request("init_32x32.safetensors");
   init.request.epochs = 0;
   init.request.given = {"epochs"};
+  const std::size_t progress_before = progress_.size();
   ASSERT_TRUE(ros::service::call(kService, init));
   ASSERT_TRUE(init.response.success) << init.response.message;
+  // Its "before" message (epoch 0) may arrive after the response: wait for it, so that the
+  // refusals below are checked against a quiet topic.
+  ASSERT_TRUE(progress_.wait_any(5.0, progress_before));
   const std::string path = init.response.checkpoint;
   {
     auto srv = small_request("contradicts_hidden.safetensors");
