@@ -154,7 +154,7 @@ TEST(AgentNode, CriticServicesLockstepTrainingAndCheckpoint) {
     EXPECT_NO_THROW(agent.load(st, true));
     EXPECT_EQ(st.metadata.at("task"), "cartpole_swingup");
     EXPECT_GE(std::stoll(st.metadata.at("loop.step")), 1000);
-    EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_run");
+    EXPECT_EQ(st.metadata.at("format"), "ntk_sac.sac_agent");
   }
   // The NTK monitor: a message per ntk.csv row (ntk_every 200), from the critic before the first
   // update on, with the values of the row.

@@ -21,6 +21,7 @@
 
 #include "graph_helpers.h"
 #include "ntk_sac/EpisodeStats.h"
+#include "ntk_sac/NtkStats.h"
 #include "ntk_sac/TrainStats.h"
 #include "ntk_sac/Transition.h"
 #include "ntk_sac/bag/transition_bag.h"
@@ -109,6 +110,7 @@ void expect_info_and_play(ros::NodeHandle& nh, const std::string& path) {
   std::vector<std::unique_ptr<Collector<ntk_sac::Transition>>> transitions;
   std::vector<std::unique_ptr<Collector<ntk_sac::EpisodeStats>>> episodes;
   std::vector<std::unique_ptr<Collector<ntk_sac::TrainStats>>> train;
+  std::vector<std::unique_ptr<Collector<ntk_sac::NtkStats>>> ntk;
   std::string remaps;
   for (const auto& [topic, type] : types) {
     const std::string to = "/replay" + topic;
@@ -119,6 +121,8 @@ void expect_info_and_play(ros::NodeHandle& nh, const std::string& path) {
       episodes.push_back(std::make_unique<Collector<ntk_sac::EpisodeStats>>(nh, to, 1000000));
     else if (type == "ntk_sac/TrainStats")
       train.push_back(std::make_unique<Collector<ntk_sac::TrainStats>>(nh, to, 1000000));
+    else if (type == "ntk_sac/NtkStats")
+      ntk.push_back(std::make_unique<Collector<ntk_sac::NtkStats>>(nh, to, 1000000));
     else
       ADD_FAILURE() << "unexpected type " << type << " on " << topic;
   }
@@ -135,6 +139,7 @@ void expect_info_and_play(ros::NodeHandle& nh, const std::string& path) {
     for (auto& c : transitions) got += c->size();
     for (auto& c : episodes) got += c->size();
     for (auto& c : train) got += c->size();
+    for (auto& c : ntk) got += c->size();
     if (got >= want) break;
     ros::WallDuration(0.1).sleep();
   } while (ros::WallTime::now() < end);
@@ -192,9 +197,12 @@ TEST(Pipeline, RunsEndToEnd) {
   expect_same_parameters(pretrained, dir / "sac_pretrained" / "critic_init.safetensors");
 
   // The NTK heatmaps before | after: byte for byte the PNG `ntk_sac ntk --critic critic_init
-  // --critic pretrained --bag <experience> --n 64 --png` draws (64: pretrain_node's probe_n).
+  // --critic pretrained --bag <experience> --n 64 --png` draws (64: pretrain_node's probe_n; both
+  // sample with seed 0 by default).
   const fs::path png = dir / "ntk_before_after.png";
   EXPECT_EQ(s["pretrain"]["heatmap"].as<std::string>(), png.string());
+  EXPECT_EQ(s["pretrain"]["ntk_probe"].as<std::string>().rfind("random 64 of ", 0), 0u)
+      << s["pretrain"]["ntk_probe"].as<std::string>();
   ASSERT_TRUE(fs::is_regular_file(png));
   {
     ntk_sac::bag::ReadOptions any_topic;
@@ -202,7 +210,7 @@ TEST(Pipeline, RunsEndToEnd) {
     const auto e =
         ntk_sac::bag::read_experience({s["collect"]["bag"].as<std::string>()}, any_topic);
     const auto x = ntk_sac::pretrain::gather_rows<double>(
-        e.state_action, ntk_sac::pretrain::probe_indices(e, 64, -1));
+        e.state_action, ntk_sac::pretrain::probe_indices(e, 64, 0));
     auto before = ntk_sac::pretrain::load_critic<double>(init.string());
     auto after = ntk_sac::pretrain::load_critic<double>(pretrained.string());
     const fs::path want = dir / "ntk_before_after_from_files.png";
