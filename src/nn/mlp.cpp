@@ -1,5 +1,7 @@
 #include "ntk_sac/nn/mlp.h"
 
+#include <algorithm>
+#include <cstdint>
 #include <sstream>
 #include <stdexcept>
 
@@ -42,22 +44,62 @@ std::string format_widths(const std::vector<int>& widths) {
   return s;
 }
 
-template <typename T>
-Network<T> make_mlp(const MlpSpec& spec) {
+std::uint64_t mlp_parameters(const MlpSpec& spec) {
+  // Widths are ints, so each layer's (in + 1) * out < 2^63; the sum saturates.
+  std::uint64_t total = 0;
+  auto add = [&](std::uint64_t n) { total = n > UINT64_MAX - total ? UINT64_MAX : total + n; };
+  std::uint64_t in = std::uint64_t(std::max(spec.input_dim, 0));
+  for (int width : spec.hidden) {
+    const auto w = std::uint64_t(std::max(width, 0));
+    add((in + 1) * w + (spec.layer_norm ? 2 * w : 0));
+    in = w;
+  }
+  add((in + 1) * std::uint64_t(std::max(spec.output_dim, 0)));
+  return total;
+}
+
+void check_mlp_spec(const MlpSpec& spec) {
   if (spec.input_dim <= 0 || spec.output_dim <= 0)
     throw std::invalid_argument("make_mlp: input and output sizes must be positive");
-  Network<T> net;
+  if (spec.hidden.size() > std::size_t(kMaxMlpHiddenLayers))
+    throw std::invalid_argument("make_mlp: " + std::to_string(spec.hidden.size()) +
+                                " hidden layers, more than the limit of " +
+                                std::to_string(kMaxMlpHiddenLayers));
+  for (int width : spec.hidden)
+    if (width <= 0) throw std::invalid_argument("make_mlp: hidden widths must be positive");
+  const std::uint64_t n = mlp_parameters(spec);
+  if (n > kMaxMlpParameters) {
+    // Parameters and gradients in float, the least a network of them needs.
+    std::ostringstream gib;
+    gib.precision(3);
+    gib << double(n) * 2 * sizeof(float) / double(1ull << 30);
+    throw std::invalid_argument("make_mlp: " + std::to_string(spec.input_dim) + " -> " +
+                                format_widths(spec.hidden) + " -> " +
+                                std::to_string(spec.output_dim) + " has " + std::to_string(n) +
+                                " parameters (~" + gib.str() +
+                                " GiB of float parameters and gradients), more than the limit "
+                                "of " +
+                                std::to_string(kMaxMlpParameters) + " per network");
+  }
+}
+
+template <typename T>
+Network<T> make_mlp(const MlpSpec& spec) {
+  check_mlp_spec(spec);
+  std::vector<std::unique_ptr<Layer<T>>> layers;
   int in = spec.input_dim;
   for (int width : spec.hidden) {
-    net.add(std::make_unique<Linear<T>>(in, width));
-    if (spec.layer_norm) net.add(std::make_unique<LayerNorm<T>>(width));
+    layers.push_back(std::make_unique<Linear<T>>(in, width));
+    if (spec.layer_norm) layers.push_back(std::make_unique<LayerNorm<T>>(width));
     if (spec.activation == ActivationKind::kReLU)
-      net.add(std::make_unique<ReLU<T>>(width));
+      layers.push_back(std::make_unique<ReLU<T>>(width));
     else
-      net.add(std::make_unique<Tanh<T>>(width));
+      layers.push_back(std::make_unique<Tanh<T>>(width));
     in = width;
   }
-  net.add(std::make_unique<Linear<T>>(in, spec.output_dim));
+  layers.push_back(std::make_unique<Linear<T>>(in, spec.output_dim));
+  Network<T> net;
+  net.add(std::move(layers));
   return net;
 }
 

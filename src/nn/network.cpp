@@ -16,34 +16,60 @@ Network<T>::Network(const Network& other) {
 template <typename T>
 Network<T>& Network<T>::operator=(const Network& other) {
   if (this == &other) return *this;
-  layers_.clear();
-  names_.clear();
-  size_ = 0;
-  for (int i = 0; i < other.num_layers(); ++i) add(other.layers_[i]->clone(), other.names_[i]);
-  parameters() = other.parameters();
-  return *this;
+  std::vector<std::unique_ptr<Layer<T>>> layers;
+  for (const auto& layer : other.layers_) layers.push_back(layer->clone());
+  Network copy;
+  copy.add(std::move(layers), other.names_);
+  copy.parameters() = other.parameters();
+  return *this = std::move(copy);
 }
 
 template <typename T>
 void Network<T>::add(std::unique_ptr<Layer<T>> layer, std::string name) {
-  if (!layers_.empty() && layer->in_features() != out_features())
-    throw std::invalid_argument("Network::add: layer " + layer->type() + " takes " +
-                                std::to_string(layer->in_features()) +
-                                " features, previous gives " + std::to_string(out_features()));
-  if (name.empty()) name = std::to_string(layers_.size());
-  const Vector<T> old = parameters();
-  size_ += layer->num_parameters();
-  layers_.push_back(std::move(layer));
-  names_.push_back(std::move(name));
-  own_params_ = Vector<T>::Zero(Eigen::Index(size_));
-  own_grads_ = Vector<T>::Zero(Eigen::Index(size_));
-  own_params_.head(old.size()) = old;
+  std::vector<std::unique_ptr<Layer<T>>> layers;
+  layers.push_back(std::move(layer));
+  add(std::move(layers), {std::move(name)});
+}
+
+template <typename T>
+void Network<T>::add(std::vector<std::unique_ptr<Layer<T>>> layers,
+                     std::vector<std::string> names) {
+  names.resize(layers.size());
+  int features = out_features();
+  std::size_t size = size_;
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    const Layer<T>& layer = *layers[i];
+    if ((!layers_.empty() || i > 0) && layer.in_features() != features)
+      throw std::invalid_argument("Network::add: layer " + layer.type() + " takes " +
+                                  std::to_string(layer.in_features()) +
+                                  " features, previous gives " + std::to_string(features));
+    features = layer.out_features();
+    size += layer.num_parameters();
+    if (names[i].empty()) names[i] = std::to_string(layers_.size() + i);
+  }
+  // Everything that can throw comes first, so that a failure leaves the network as it was.
+  Vector<T> params = Vector<T>::Zero(Eigen::Index(size));
+  Vector<T> grads = Vector<T>::Zero(Eigen::Index(size));
+  params.head(Eigen::Index(size_)) = parameters();
+  const std::size_t count = layers_.size() + layers.size();
+  layers_.reserve(count);
+  names_.reserve(count);
+  acts_.reserve(count + 1);
+  grads_acts_.reserve(count + 1);
+  row_grads_.reserve(count + 1);
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    layers_.push_back(std::move(layers[i]));
+    names_.push_back(std::move(names[i]));
+  }
+  size_ = size;
+  own_params_.swap(params);
+  own_grads_.swap(grads);
   params_ = own_params_.data();
   grads_ = own_grads_.data();
   rebind_layers();
-  acts_.resize(layers_.size() + 1);
-  grads_acts_.resize(layers_.size() + 1);
-  row_grads_.resize(layers_.size() + 1);
+  acts_.resize(count + 1);
+  grads_acts_.resize(count + 1);
+  row_grads_.resize(count + 1);
 }
 
 template <typename T>

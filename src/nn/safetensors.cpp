@@ -3,11 +3,16 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
+
+#include "ntk_sac/nn/files.h"
 
 namespace ntk_sac::nn {
 namespace {
@@ -25,7 +30,9 @@ std::string shape_string(const std::vector<std::int64_t>& shape) {
 
 std::size_t count(const std::vector<std::int64_t>& shape) {
   std::size_t n = 1;
-  for (auto d : shape) n *= std::size_t(d);
+  for (auto d : shape)
+    if (d < 0 || __builtin_mul_overflow(n, std::size_t(d), &n))
+      throw CheckpointError("tensor shape " + shape_string(shape) + " is too large");
   return n;
 }
 
@@ -94,7 +101,14 @@ void SafeTensors::read_network(Network<T>& net, const std::string& prefix) const
   auto params = net.parameters();
   std::size_t expected = 0;
   for (const auto& p : net.named_parameters(prefix)) {
-    read(p.name, p.shape, params.data() + p.offset);
+    T* values = params.data() + p.offset;
+    read(p.name, p.shape, values);
+    // After the conversion: an F64 value beyond float's range is inf in a float network.
+    for (std::size_t i = 0; i < p.size; ++i)
+      if (!std::isfinite(values[i]))
+        fail(source, "tensor '" + p.name + "' has a non-finite value (" +
+                         std::to_string(values[i]) + ") at index " + std::to_string(i) + " (of " +
+                         std::to_string(p.size) + ", row-major)");
     ++expected;
   }
   std::size_t present = 0;
@@ -145,81 +159,157 @@ void save_safetensors(const std::string& path, const SafeTensors& st) {
   }
 }
 
-SafeTensors load_safetensors(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) fail(path, std::string("cannot open (") + std::strerror(errno) + ")");
-  const std::uint64_t file_size = std::uint64_t(in.tellg());
-  in.seekg(0);
-  std::uint64_t length = 0;
-  if (file_size < 8 || !in.read(reinterpret_cast<char*>(&length), 8))
-    fail(path, "truncated: shorter than the 8-byte header length");
-  if (length > file_size - 8)
-    fail(path, "truncated or not a safetensors file: header of " + std::to_string(length) +
-                   " bytes in a file of " + std::to_string(file_size));
-  std::string text(length, '\0');
-  in.read(text.data(), std::streamsize(length));
-  nlohmann::json header;
+namespace {
+
+// A non-negative JSON integer (not 2.0, not "2"), or a CheckpointError naming what it is.
+std::uint64_t json_count(const std::string& path, const std::string& what,
+                         const nlohmann::json& v) {
+  if (!v.is_number_unsigned())
+    fail(path, what + " is " + v.dump() + ", not a non-negative integer");
+  return v.get<std::uint64_t>();
+}
+
+struct Entry {
+  std::string name;
+  Tensor tensor;  // bytes still empty
+  std::uint64_t begin = 0, end = 0;
+};
+
+Entry parse_entry(const std::string& path, const std::string& name, const nlohmann::json& j,
+                  std::uint64_t data_size) {
+  const std::string where = "tensor '" + name + "'";
+  if (!j.is_object()) fail(path, where + " is not an object");
+  for (const auto& [field, value] : j.items())
+    if (field != "dtype" && field != "shape" && field != "data_offsets")
+      fail(path, where + " has an unknown field '" + field + "'");
+  if (!j.contains("dtype") || !j.contains("shape") || !j.contains("data_offsets"))
+    fail(path, where + " needs dtype, shape and data_offsets");
+  Entry e;
+  e.name = name;
+  const auto& dtype = j.at("dtype");
+  if (dtype == "F32")
+    e.tensor.dtype = DType::kF32;
+  else if (dtype == "F64")
+    e.tensor.dtype = DType::kF64;
+  else
+    fail(path, where + " has unsupported dtype " + dtype.dump() + " (F32 or F64)");
+  const auto& shape = j.at("shape");
+  if (!shape.is_array()) fail(path, where + " has a shape that is not a list");
+  std::uint64_t bytes = element_size(e.tensor.dtype);
+  bool too_large = false;
+  for (std::size_t i = 0; i < shape.size(); ++i) {
+    const std::uint64_t dim = json_count(path, where + " dimension " + std::to_string(i), shape[i]);
+    if (dim > std::uint64_t(INT64_MAX)) too_large = true;
+    too_large = __builtin_mul_overflow(bytes, dim, &bytes) || too_large;
+    e.tensor.shape.push_back(std::int64_t(std::min<std::uint64_t>(dim, INT64_MAX)));
+  }
+  // A product that overflows (or exceeds the file) has no bytes to back it, zero or not.
+  if (too_large || bytes > data_size)
+    fail(path, where + " of shape " + shape_string(e.tensor.shape) +
+                   " is too large for the data section of " + std::to_string(data_size) + " bytes");
+  const auto& offsets = j.at("data_offsets");
+  if (!offsets.is_array() || offsets.size() != 2)
+    fail(path, where + " has data_offsets that are not [begin, end]");
+  e.begin = json_count(path, where + " data_offsets[0]", offsets[0]);
+  e.end = json_count(path, where + " data_offsets[1]", offsets[1]);
+  if (e.begin > e.end) fail(path, where + " has bad data_offsets (begin after end)");
+  if (e.end > data_size)
+    fail(path, "truncated: " + where + " ends at byte " + std::to_string(e.end) +
+                   " of a data section of " + std::to_string(data_size));
+  if (e.end - e.begin != bytes)
+    fail(path, where + " of shape " + shape_string(e.tensor.shape) + " " +
+                   dtype.get<std::string>() + " needs " + std::to_string(bytes) + " bytes, has " +
+                   std::to_string(e.end - e.begin));
+  return e;
+}
+
+// nlohmann keeps the last of duplicate keys: refuse them while parsing, at every level.
+nlohmann::json parse_header(const std::string& path, const std::string& text) {
+  std::vector<std::set<std::string>> keys;  // one set per open object
+  auto unique_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    if (event == E::object_start) keys.emplace_back();
+    if (event == E::object_end) keys.pop_back();
+    if (event == E::key && !keys.back().insert(parsed.get<std::string>()).second)
+      fail(path, "corrupted header: key '" + parsed.get<std::string>() + "' appears twice");
+    return true;
+  };
   try {
-    header = nlohmann::json::parse(text);
+    return nlohmann::json::parse(text, unique_keys);
   } catch (const nlohmann::json::exception& e) {
     fail(path, std::string("corrupted header (not JSON): ") + e.what());
   }
+}
+
+}  // namespace
+
+SafeTensors load_safetensors(const std::string& path) {
+  try {
+    return parse_safetensors(read_regular_file(path), path);
+  } catch (const FileError& e) {
+    throw CheckpointError(e.what());
+  }
+}
+
+SafeTensors parse_safetensors(const std::string& file, const std::string& path) {
+  const std::uint64_t file_size = file.size();
+  std::uint64_t length = 0;
+  if (file_size < 8) fail(path, "truncated: shorter than the 8-byte header length");
+  std::memcpy(&length, file.data(), 8);
+  if (length > file_size - 8)
+    fail(path, "truncated or not a safetensors file: header of " + std::to_string(length) +
+                   " bytes in a file of " + std::to_string(file_size));
+  // The format: a JSON object, UTF-8, starting with '{', padded at the end with spaces only.
+  std::string text = file.substr(8, length);
+  if (text.empty() || text[0] != '{')
+    fail(path,
+         "corrupted header (not JSON): does not start with '{' (no byte-order mark or "
+         "padding before it)");
+  const auto last = text.find_last_not_of(' ');
+  if (text[last] != '}')
+    fail(path, "corrupted header: padding after the JSON object other than spaces");
+  text.resize(last + 1);
+  const nlohmann::json header = parse_header(path, text);
   if (!header.is_object()) fail(path, "corrupted header: not a JSON object");
 
   const std::uint64_t data_size = file_size - 8 - length;
-  std::vector<unsigned char> data(data_size);
-  in.read(reinterpret_cast<char*>(data.data()), std::streamsize(data_size));
-  if (!in) fail(path, "read error in the tensor data");
-
+  const char* data = file.data() + 8 + length;
   SafeTensors st;
   st.source = path;
-  std::uint64_t covered = 0;
+  std::vector<Entry> entries;
   for (const auto& [name, entry] : header.items()) {
     if (name == "__metadata__") {
+      if (!entry.is_object()) fail(path, "__metadata__ is not an object");
       for (const auto& [k, v] : entry.items()) {
         if (!v.is_string()) fail(path, "metadata '" + k + "' is not a string");
         st.metadata[k] = v.get<std::string>();
       }
       continue;
     }
-    try {
-      const std::string dtype = entry.at("dtype").get<std::string>();
-      DType d;
-      if (dtype == "F32")
-        d = DType::kF32;
-      else if (dtype == "F64")
-        d = DType::kF64;
-      else
-        fail(path, "tensor '" + name + "' has unsupported dtype " + dtype);
-      Tensor t;
-      t.dtype = d;
-      t.shape = entry.at("shape").get<std::vector<std::int64_t>>();
-      for (auto dim : t.shape)
-        if (dim < 0) fail(path, "tensor '" + name + "' has a negative dimension");
-      const auto offsets = entry.at("data_offsets").get<std::vector<std::uint64_t>>();
-      if (offsets.size() != 2 || offsets[0] > offsets[1])
-        fail(path, "tensor '" + name + "' has bad data_offsets");
-      if (offsets[1] > data_size)
-        fail(path, "truncated: tensor '" + name + "' ends at byte " + std::to_string(offsets[1]) +
-                       " of a data section of " + std::to_string(data_size));
-      if (offsets[1] - offsets[0] != t.numel() * element_size(d))
-        fail(path, "tensor '" + name + "' of shape " + shape_string(t.shape) + " " + dtype +
-                       " needs " + std::to_string(t.numel() * element_size(d)) + " bytes, has " +
-                       std::to_string(offsets[1] - offsets[0]));
-      t.bytes.assign(data.begin() + std::ptrdiff_t(offsets[0]),
-                     data.begin() + std::ptrdiff_t(offsets[1]));
-      covered += t.bytes.size();
-      if (d == DType::kF32)
-        st.add(name, t.shape, reinterpret_cast<const float*>(t.bytes.data()));
-      else
-        st.add(name, t.shape, reinterpret_cast<const double*>(t.bytes.data()));
-    } catch (const nlohmann::json::exception& e) {
-      fail(path, "corrupted header entry '" + name + "': " + e.what());
-    }
+    entries.push_back(parse_entry(path, name, entry, data_size));
+  }
+  // The tensors tile the data section: in offset order, each starts where the last one ended.
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.begin != b.begin ? a.begin < b.begin : a.end < b.end;
+  });
+  std::uint64_t covered = 0;
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const Entry& e = entries[i];
+    if (e.begin < covered)
+      fail(path, "corrupted: tensor '" + e.name + "' (bytes " + std::to_string(e.begin) + "-" +
+                     std::to_string(e.end) + ") and tensor '" + entries[i - 1].name + "' overlap");
+    if (e.begin > covered)
+      fail(path, "corrupted: tensor '" + e.name + "' starts at byte " + std::to_string(e.begin) +
+                     ", the tensors before it end at byte " + std::to_string(covered));
+    covered = e.end;
   }
   if (covered != data_size)
     fail(path, "corrupted: tensors cover " + std::to_string(covered) + " of " +
                    std::to_string(data_size) + " data bytes");
+  for (Entry& e : entries) {
+    e.tensor.bytes.assign(data + e.begin, data + e.end);
+    st.tensors_[e.name] = std::move(e.tensor);
+  }
   return st;
 }
 

@@ -1,10 +1,16 @@
 // Checkpoints: bit-exact round trip, PyTorch names, every malformed-file case, atomic saves.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
+#include <limits>
 #include <random>
 
 #include "ntk_sac/nn/mlp.h"
@@ -48,6 +54,15 @@ class Checkpoint : public ::testing::Test {
       EXPECT_NE(what.find(file), std::string::npos) << what;
       EXPECT_NE(what.find(fragment), std::string::npos) << what;
     }
+  }
+
+  // A file of `header` (JSON text, as is) and `data`.
+  std::string craft(const std::string& name, const std::string& header,
+                    const std::string& data = std::string(8, '\0')) const {
+    std::string b(8, '\0');
+    const std::uint64_t n = header.size();
+    std::memcpy(b.data(), &n, 8);
+    return write(name, b + header + data);
   }
 
   fs::path dir_;
@@ -151,6 +166,153 @@ TEST_F(Checkpoint, DoublePrecisionTensorsConvert) {
   auto back = make_mlp<float>({6, {16, 16}, 1, ActivationKind::kReLU});
   load_safetensors(path_).read_network(back, "Q1.");
   EXPECT_EQ(back.parameters(), net_.parameters());
+}
+
+TEST_F(Checkpoint, ShapeWhoseByteCountWrapsIsRefused) {
+  // 2^62 x 4 elements of 4 bytes wrap to 0 bytes in 64 bits.
+  expect_error(
+      craft("wrap.safetensors",
+            R"({"t":{"dtype":"F32","shape":[4611686018427387904,4],"data_offsets":[0,0]}})", ""),
+      "too large");
+}
+
+TEST_F(Checkpoint, OverlappingOrGappedOffsetsAreRefused) {
+  const std::string data(16, '\0');
+  // Sizes add up to the data section, but both tensors read the same bytes.
+  expect_error(craft("alias.safetensors",
+                     R"({"a":{"dtype":"F32","shape":[4],"data_offsets":[0,16]},)"
+                     R"("b":{"dtype":"F32","shape":[0],"data_offsets":[16,16]},)"
+                     R"("c":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})",
+                     data + std::string(8, '\0')),
+               "overlap");
+  expect_error(
+      craft("gap.safetensors", R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[8,16]}})", data),
+      "byte 0");
+  // Out of order in the header is fine as long as the offsets tile the data section.
+  const auto ok = craft("tiled.safetensors",
+                        R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[8,16]},)"
+                        R"("b":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})",
+                        data);
+  EXPECT_EQ(load_safetensors(ok).tensors().size(), 2u);
+}
+
+TEST_F(Checkpoint, ShapesAndOffsetsMustBeNonNegativeIntegers) {
+  expect_error(craft("frac_shape.safetensors",
+                     R"({"a":{"dtype":"F32","shape":[2.5],"data_offsets":[0,8]}})"),
+               "integer");
+  expect_error(craft("frac_offset.safetensors",
+                     R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8.0]}})"),
+               "integer");
+  expect_error(
+      craft("neg.safetensors", R"({"a":{"dtype":"F32","shape":[-2],"data_offsets":[0,8]}})"),
+      "integer");
+  expect_error(
+      craft("text.safetensors", R"({"a":{"dtype":"F32","shape":["2"],"data_offsets":[0,8]}})"),
+      "integer");
+}
+
+TEST_F(Checkpoint, DuplicateKeysAreRefused) {
+  expect_error(craft("dup.safetensors", R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},)"
+                                        R"("a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})"),
+               "'a' appears twice");
+  expect_error(
+      craft("dup_meta.safetensors", R"({"__metadata__":{"k":"1","k":"2"},)"
+                                    R"("a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})"),
+      "'k' appears twice");
+  expect_error(craft("dup_field.safetensors",
+                     R"({"a":{"dtype":"F32","shape":[2],"shape":[2],"data_offsets":[0,8]}})"),
+               "'shape' appears twice");
+}
+
+TEST_F(Checkpoint, HeaderTricksAreRefused) {
+  const std::string entry = R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})";
+  EXPECT_NO_THROW(load_safetensors(craft("spaces.safetensors", entry + "   ")));
+  expect_error(craft("nul.safetensors", entry + std::string(3, '\0')), "padding");
+  expect_error(craft("bom.safetensors", "\xEF\xBB\xBF" + entry), "'{'");
+  expect_error(craft("lead.safetensors", " " + entry), "'{'");
+  expect_error(craft("unknown_field.safetensors",
+                     R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8],"x":1}})"),
+               "unknown field 'x'");
+}
+
+TEST_F(Checkpoint, NonFiniteWeightsAreRefusedNamingTensorAndIndex) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  const float snan = std::numeric_limits<float>::signaling_NaN();
+  for (float bad : {nan, inf, -inf, snan}) {
+    auto net = net_;
+    net.parameters()[16 * 6 + 3] = bad;  // Q1.0.bias[3]
+    SafeTensors st;
+    st.add_network(net, "Q1.");
+    save_safetensors(path_, st);
+    const SafeTensors loaded = load_safetensors(path_);
+    auto into = make_mlp<float>({6, {16, 16}, 1, ActivationKind::kReLU});
+    try {
+      loaded.read_network(into, "Q1.");
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find("'Q1.0.bias'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("index 3"), std::string::npos) << e.what();
+    }
+  }
+  // A finite F64 value that float cannot hold becomes inf on conversion: refused too.
+  auto net_d = make_mlp<double>({6, {16, 16}, 1, ActivationKind::kReLU});
+  net_d.parameters()[0] = 1e300;
+  SafeTensors st;
+  st.add_network(net_d, "Q1.");
+  save_safetensors(path_, st);
+  auto into = make_mlp<float>({6, {16, 16}, 1, ActivationKind::kReLU});
+  EXPECT_THROW(load_safetensors(path_).read_network(into, "Q1."), CheckpointError);
+}
+
+TEST_F(Checkpoint, OnlyRegularFilesAreOpened) {
+  expect_error(dir_.string(), "not a regular file");
+  const std::string fifo = (dir_ / "fifo.safetensors").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto load = std::async(std::launch::async, [&] {
+    try {
+      load_safetensors(fifo);
+    } catch (const CheckpointError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  });
+  const bool returned = load.wait_for(std::chrono::seconds(10)) == std::future_status::ready;
+  if (!returned) {  // blocked opening the FIFO: give it a writer so that the test can end
+    const int fd = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+    if (fd >= 0) ::close(fd);
+  }
+  EXPECT_TRUE(returned) << "load_safetensors blocked on a FIFO";
+  EXPECT_NE(load.get().find("not a regular file"), std::string::npos);
+}
+
+TEST(NetworkLimits, AllocationFailureLeavesTheNetworkAsItWas) {
+  auto net = make_mlp<float>({6, {16}, 16, ActivationKind::kReLU});
+  const VectorF before = net.parameters();
+  const int layers = net.num_layers();
+  // 17 x 2^30 parameters (68 GiB): the allocation fails; the network must stay whole.
+  EXPECT_THROW(net.add(std::make_unique<Linear<float>>(16, 1 << 30)), std::bad_alloc);
+  EXPECT_EQ(net.num_layers(), layers);
+  EXPECT_EQ(VectorF(net.parameters()), before);
+  net.add(std::make_unique<ReLU<float>>(16));
+  EXPECT_EQ(net.num_layers(), layers + 1);
+  EXPECT_EQ(VectorF(net.parameters()), before);
+}
+
+TEST(NetworkLimits, ParameterCountAndDepthAreBounded) {
+  try {
+    make_mlp<float>({30, {256, 100000000}, 1, ActivationKind::kReLU});
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("25800007937 parameters"), std::string::npos) << what;  // estimate
+    EXPECT_NE(what.find("GiB"), std::string::npos) << what;
+    EXPECT_NE(what.find(std::to_string(kMaxMlpParameters)), std::string::npos) << what;
+  }
+  EXPECT_THROW(make_mlp<float>({5, std::vector<int>(kMaxMlpHiddenLayers + 1, 8), 1}),
+               std::invalid_argument);
+  EXPECT_EQ(make_mlp<float>({5, std::vector<int>(kMaxMlpHiddenLayers, 8), 1}).num_layers(),
+            2 * kMaxMlpHiddenLayers + 1);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // torch.nn.Sequential, so checkpoints load with load_state_dict.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,19 @@ struct MlpSpec {
 std::vector<int> parse_widths(const std::string& text);
 std::string format_widths(const std::vector<int>& widths);
 
+/// Bounds of make_mlp, so that a mistyped width or a hostile checkpoint's metadata is an error
+/// naming the estimate, not an allocation that fails or takes the machine's memory: at most
+/// kMaxMlpHiddenLayers hidden layers and kMaxMlpParameters parameters per network (2^26, 256 MiB
+/// of float parameters; the paper's 1024x1024 critic head has about 1.1 million).
+inline constexpr int kMaxMlpHiddenLayers = 64;
+inline constexpr std::uint64_t kMaxMlpParameters = std::uint64_t(1) << 26;
+
+/// Parameters of one network of `spec` (exact; computed without overflow for any int widths).
+std::uint64_t mlp_parameters(const MlpSpec& spec);
+/// Throws std::invalid_argument naming the problem if make_mlp would refuse `spec`.
+void check_mlp_spec(const MlpSpec& spec);
+
+/// The network of `spec`, its buffers allocated once; std::invalid_argument beyond the bounds.
 template <typename T>
 Network<T> make_mlp(const MlpSpec& spec);
 

@@ -41,8 +41,11 @@ class Network {
   Network& operator=(Network&&) noexcept = default;
 
   /// Appends a layer; `name` defaults to its index (torch.nn.Sequential's naming). Reallocates
-  /// the owned buffers, keeping the values of earlier layers: build before binding.
+  /// the owned buffers, keeping the values of earlier layers: build before binding. If the
+  /// allocation fails (std::bad_alloc), the network is left as it was.
   void add(std::unique_ptr<Layer<T>> layer, std::string name = {});
+  /// Appends several layers with one reallocation (names as add's; empty or missing: index).
+  void add(std::vector<std::unique_ptr<Layer<T>>> layers, std::vector<std::string> names = {});
 
   int num_layers() const { return static_cast<int>(layers_.size()); }
   Layer<T>& layer(int i) { return *layers_[i]; }

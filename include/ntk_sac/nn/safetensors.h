@@ -46,18 +46,28 @@ class SafeTensors {
   /// Every parameter of `net` under `prefix`, e.g. "Q1." -> "Q1.0.weight".
   template <typename T>
   void add_network(const Network<T>& net, const std::string& prefix);
-  /// Loads every parameter of `net` from tensors under `prefix`; names and shapes must match.
+  /// Loads every parameter of `net` from tensors under `prefix`; names and shapes must match, no
+  /// other tensor may be under `prefix`, and every value must be finite (the error names the
+  /// tensor and the index).
   template <typename T>
   void read_network(Network<T>& net, const std::string& prefix) const;
 
  private:
+  friend SafeTensors parse_safetensors(const std::string& file, const std::string& source);
   std::map<std::string, Tensor> tensors_;
 };
 
 /// Writes atomically: a temporary file in the same directory, flushed, then renamed over `path`,
 /// so an interrupted save never destroys the previous checkpoint.
 void save_safetensors(const std::string& path, const SafeTensors& st);
-/// Reads and validates a file; throws CheckpointError naming the file and what is wrong.
+/// Reads and validates a file by the format's rules: a regular file (never a FIFO or device);
+/// a header that starts with '{' and is padded with spaces only; unique keys; F32/F64 tensors
+/// whose shapes and data_offsets are non-negative JSON integers, whose byte counts fit, and whose
+/// offsets tile the data section exactly (in offset order, no gap, no overlap); only dtype,
+/// shape and data_offsets per tensor; string metadata. Throws CheckpointError naming the file
+/// and what is wrong.
 SafeTensors load_safetensors(const std::string& path);
+/// The same checks on a file's bytes; `source` names it in errors.
+SafeTensors parse_safetensors(const std::string& file, const std::string& source);
 
 }  // namespace ntk_sac::nn
