@@ -29,7 +29,7 @@ void save_critic(const std::string& path, const DoubleCritic<T>& critic) {
 template <typename T>
 DoubleCritic<T> load_critic(const std::string& path) {
   const nn::SafeTensors st = nn::load_safetensors(path);
-  sac::DoubleQCritic f(sac::critic_spec_from_metadata(st));
+  sac::DoubleQCritic f(sac::critic_spec_of_file(st));
   f.read_from(st);
   DoubleCritic<T> c;
   c.spec = f.spec();

@@ -1,6 +1,8 @@
 #include "ntk_sac/sac/critic.h"
 
+#include <set>
 #include <stdexcept>
+#include <utility>
 
 namespace ntk_sac::sac {
 
@@ -53,6 +55,14 @@ std::map<std::string, std::string> critic_metadata(const CriticSpec& spec) {
           {"activation", nn::to_string(spec.activation)}};
 }
 
+namespace {
+std::string shape_text(const std::vector<std::int64_t>& shape) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + "]";
+}
+}  // namespace
+
 CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
   CriticSpec spec;
   auto integer = [&](const char* key) {
@@ -74,6 +84,48 @@ CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
   try {
     spec.hidden = nn::parse_widths(st.meta("hidden"));
     spec.activation = nn::parse_activation(st.meta("activation"));
+  } catch (const std::invalid_argument& e) {
+    throw nn::CheckpointError(st.source + ": " + e.what());
+  }
+  return spec;
+}
+
+CriticSpec critic_spec_of_file(const nn::SafeTensors& st) {
+  const CriticSpec spec = critic_spec_from_metadata(st);
+  if (spec.hidden.size() > std::size_t(nn::kMaxMlpHiddenLayers))
+    throw nn::CheckpointError(
+        st.source + ": metadata 'hidden' gives " + std::to_string(spec.hidden.size()) +
+        " hidden layers, more than the limit of " + std::to_string(nn::kMaxMlpHiddenLayers));
+  // The Linear layers of each head are 0, 2, 4, ... (an activation between them).
+  std::set<std::string> expected;
+  for (const char* head : {"Q1.", "Q2."}) {
+    int in = spec.obs_dim + spec.action_dim;
+    for (std::size_t i = 0; i <= spec.hidden.size(); ++i) {
+      const int out = i < spec.hidden.size() ? spec.hidden[i] : 1;
+      const std::string layer = head + std::to_string(2 * i) + ".";
+      for (const auto& [name, shape] :
+           {std::pair<std::string, std::vector<std::int64_t>>{layer + "weight", {out, in}},
+            {layer + "bias", {out}}}) {
+        const auto it = st.tensors().find(name);
+        if (it == st.tensors().end())
+          throw nn::CheckpointError(st.source + ": tensor '" + name +
+                                    "' is missing (metadata: " + spec.describe() + ")");
+        if (it->second.shape != shape)
+          throw nn::CheckpointError(st.source + ": tensor '" + name + "' has shape " +
+                                    shape_text(it->second.shape) + ", the metadata (hidden " +
+                                    nn::format_widths(spec.hidden) + ") needs " +
+                                    shape_text(shape));
+        expected.insert(name);
+      }
+      in = out;
+    }
+  }
+  for (const auto& [name, tensor] : st.tensors())
+    if (!expected.count(name))
+      throw nn::CheckpointError(st.source + ": unknown tensor '" + name +
+                                "' (a critic file holds Q1.* and Q2.* only)");
+  try {
+    nn::check_mlp_spec(spec.mlp());
   } catch (const std::invalid_argument& e) {
     throw nn::CheckpointError(st.source + ": " + e.what());
   }
@@ -116,14 +168,14 @@ void save_critic(const std::string& path, const CriticSpec& spec, const nn::Netw
 
 DoubleQCritic load_critic(const std::string& path) {
   const nn::SafeTensors st = nn::load_safetensors(path);
-  DoubleQCritic critic(critic_spec_from_metadata(st));
+  DoubleQCritic critic(critic_spec_of_file(st));
   critic.read_from(st);
   return critic;
 }
 
 namespace {
 void check_spec(const nn::SafeTensors& st, const CriticSpec& expected) {
-  const CriticSpec found = critic_spec_from_metadata(st);
+  const CriticSpec found = critic_spec_of_file(st);
   if (found != expected)
     throw nn::CheckpointError(st.source + ": critic is " + found.describe() + "; this run needs " +
                               expected.describe());

@@ -75,6 +75,10 @@ std::map<std::string, std::string> critic_metadata(const CriticSpec& spec);
 /// Architecture stored in a critic file's metadata; CheckpointError naming the file if missing or
 /// malformed.
 CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st);
+/// The architecture of a critic file, checked against its tensors before anything is allocated:
+/// every tensor the metadata implies with its shape, no other tensor, and a network within
+/// make_mlp's bounds. CheckpointError naming the file and the first disagreement otherwise.
+CriticSpec critic_spec_of_file(const nn::SafeTensors& st);
 
 /// Writes a critic file (atomically). `extra` metadata is added (it cannot override the
 /// architecture keys). The double overload is for critics trained in double precision: values
