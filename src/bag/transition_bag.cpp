@@ -5,14 +5,15 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
-#include <cstdio>
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <functional>
 #include <map>
 #include <optional>
+#include <set>
 
+#include "ntk_sac/nn/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::bag {
@@ -38,6 +39,9 @@ class Validator {
     auto fail = [&](const std::string& what) {
       throw BagError(bag + ": message " + std::to_string(index) + " " + what);
     };
+    if (m.task.empty()) fail("has no task name");
+    if (!tasks::is_task_name(m.task))
+      fail("is of task '" + m.task + "', which is not a task name (" + tasks::kTaskNameRule + ")");
     if (task_.empty()) task_ = m.task;
     if (m.task != task_)
       fail("is of task '" + m.task + "', expected '" + task_ + "' (" +
@@ -66,6 +70,9 @@ class Validator {
       if (!std::isfinite(v)) fail("has a non-finite observation");
     for (float v : m.action)
       if (!std::isfinite(v)) fail("has a non-finite action");
+    for (float v : m.next_observation)
+      if (!std::isfinite(v)) fail("has a non-finite next_observation");
+    if (!std::isfinite(m.reward)) fail("has a non-finite reward");
   }
   void set_requested(bool r) { from_option_ = r; }
 
@@ -92,13 +99,14 @@ void check_connection(const std::string& path, const std::string& topic,
                    " (md5 " + md5 + ", this build " + msg_md5() + ")");
 }
 
-// ---- Recovery of bags without a usable index: a sequential scan of the v2.0 records ----------
+// ---- The bag v2.0 records, read with bounds on every length --------------------------------
 
 struct Record {
   std::map<std::string, std::string> header;
+  const char* begin = nullptr;  // the record's first byte
   const char* data = nullptr;
   std::size_t size = 0;
-  bool complete = true;  // false: its data runs past the end of the file
+  bool complete = true;  // false: its data runs past the end of the region
 };
 
 std::uint32_t u32(const char* p) {
@@ -106,34 +114,253 @@ std::uint32_t u32(const char* p) {
   std::memcpy(&v, p, 4);  // little-endian on every platform ROS 1 supports
   return v;
 }
+std::uint64_t u64(const std::string& s) {
+  std::uint64_t v = 0;
+  std::memcpy(&v, s.data(), std::min<std::size_t>(8, s.size()));
+  return v;
+}
 
-// Reads the record at `pos` within [begin, end); nullopt if even its header is cut off.
-std::optional<Record> read_record(const char* begin, const char* end, std::size_t& pos) {
-  const std::size_t avail = std::size_t(end - begin);
-  if (pos + 4 > avail) return std::nullopt;
-  const std::uint32_t hlen = u32(begin + pos);
-  if (pos + 4 + hlen + 4 > avail) return std::nullopt;
+// Reads the record at `p` within [p, end) and advances `p` past it; nullopt if even its header is
+// cut off or malformed (a field without '=').
+std::optional<Record> read_record(const char*& p, const char* end) {
+  const auto avail = std::size_t(end - p);
+  if (avail < 4) return std::nullopt;
+  const std::size_t hlen = u32(p);
+  if (avail < 8 + hlen) return std::nullopt;
   Record r;
-  for (std::size_t f = pos + 4; f < pos + 4 + hlen;) {
-    if (f + 4 > pos + 4 + hlen) return std::nullopt;
-    const std::uint32_t flen = u32(begin + f);
-    if (f + 4 + flen > pos + 4 + hlen) return std::nullopt;
-    const std::string field(begin + f + 4, flen);
+  r.begin = p;
+  for (const char *f = p + 4, *fend = p + 4 + hlen; f < fend;) {
+    if (fend - f < 4) return std::nullopt;
+    const std::size_t flen = u32(f);
+    if (std::size_t(fend - f - 4) < flen) return std::nullopt;
+    const std::string field(f + 4, flen);
     const auto eq = field.find('=');
     if (eq == std::string::npos) return std::nullopt;
     r.header[field.substr(0, eq)] = field.substr(eq + 1);
     f += 4 + flen;
   }
-  const std::uint32_t dlen = u32(begin + pos + 4 + hlen);
-  r.data = begin + pos + 8 + hlen;
-  r.size = dlen;
-  if (pos + 8 + hlen + dlen > avail) {
-    r.complete = false;
-    r.size = avail - (pos + 8 + hlen);
-  }
-  pos += 8 + hlen + (r.complete ? dlen : r.size);
+  const std::size_t dlen = u32(p + 4 + hlen);
+  r.data = p + 8 + hlen;
+  r.size = std::min(dlen, avail - 8 - hlen);
+  r.complete = r.size == dlen;
+  p = r.data + r.size;
   return r;
 }
+
+int op_of(const Record& r) {
+  const auto it = r.header.find("op");
+  return it == r.header.end() || it->second.size() != 1 ? -1
+                                                        : static_cast<unsigned char>(it->second[0]);
+}
+constexpr int kMessageOp = 0x02, kFileHeaderOp = 0x03, kIndexOp = 0x04, kChunkOp = 0x05,
+              kChunkInfoOp = 0x06, kConnectionOp = 0x07;
+
+// A header field of exactly `bytes` bytes (a binary integer), or nullopt.
+std::optional<std::string> binary_field(const Record& r, const char* name, std::size_t bytes) {
+  const auto it = r.header.find(name);
+  if (it == r.header.end() || it->second.size() != bytes) return std::nullopt;
+  return it->second;
+}
+
+// The fields of a connection record's data (itself a record header: topic, type, md5sum, ...).
+std::optional<std::map<std::string, std::string>> connection_fields(const Record& r) {
+  std::string wrapped(8 + r.size, '\0');
+  const auto len = std::uint32_t(r.size);
+  std::memcpy(wrapped.data(), &len, 4);
+  std::memcpy(wrapped.data() + 4, r.data, r.size);
+  const char* p = wrapped.data();
+  const auto fields = read_record(p, wrapped.data() + wrapped.size());
+  if (!fields) return std::nullopt;
+  return fields->header;
+}
+
+// ---- Messages, decoded with every length bounded by the bytes left in the message -----------
+
+// Walks the serialized ntk_sac/Transition layout; "" if every length fits, else what does not.
+std::string layout_problem(const std::uint8_t* p, std::size_t size) {
+  std::size_t left = size;
+  std::string problem;
+  auto take = [&](std::size_t n) {
+    if (!problem.empty()) return false;
+    if (n > left) return false;
+    p += n;
+    left -= n;
+    return true;
+  };
+  auto fixed = [&](const char* what, std::size_t n) {
+    if (!take(n) && problem.empty())
+      problem = std::string(what) + " cut off (" + std::to_string(left) + " bytes left)";
+  };
+  auto array = [&](const char* what, std::size_t element) {
+    if (!problem.empty()) return;
+    if (left < 4) return fixed(what, 4);
+    std::uint32_t n = 0;
+    std::memcpy(&n, p, 4);
+    take(4);
+    if (std::uint64_t(n) * element > left)
+      problem = std::string(what) + " of " + std::to_string(n) + " " +
+                (element == 1 ? "bytes" : "values") + " in the " + std::to_string(left) +
+                " bytes left of the message";
+    else
+      take(std::size_t(n) * element);
+  };
+  fixed("header", 12);  // seq, stamp
+  array("frame_id", 1);
+  array("task", 1);
+  fixed("episode and step", 8);
+  array("observation", 4);
+  array("action", 4);
+  fixed("reward", 8);
+  array("next_observation", 4);
+  fixed("terminal and truncated", 2);
+  if (problem.empty() && left != 0) problem = std::to_string(left) + " bytes after the last field";
+  return problem;
+}
+
+// Decodes a message; throws std::runtime_error saying what is damaged.
+Msg decode(const std::uint8_t* p, std::size_t size) {
+  const std::string problem = layout_problem(p, size);
+  if (!problem.empty()) throw std::runtime_error("a damaged message: " + problem);
+  Msg m;
+  ros::serialization::IStream s(const_cast<std::uint8_t*>(p), std::uint32_t(size));
+  ros::serialization::deserialize(s, m);
+  return m;
+}
+
+// ---- Checking a bag's structure before rosbag reads it ----------------------------------------
+//
+// rosbag trusts the file: offsets in a damaged index take it out of its buffers (a segfault).
+// So every record is walked here with bounds first, and the index is checked against what is
+// really in the file: the chunk infos name the chunks there are, each chunk's index records
+// follow it, and every message offset they give is the start of a message record in the chunk.
+// Only a bag that passes is opened with rosbag; any other goes to the recovery scan.
+
+constexpr std::size_t kMaxChunkBytes = std::size_t(1) << 30;
+
+struct ChunkSeen {
+  bool compressed = false;
+  std::size_t uncompressed = 0;
+  std::set<std::uint32_t> message_offsets;  // uncompressed chunks: where its messages start
+  std::map<std::uint32_t, std::uint32_t> index_counts;  // conn -> messages its index records list
+};
+
+// "" if rosbag can be given the bag, else the first problem found.
+std::string structure_problem(const char* file, const char* end) {
+  const char* p = file + 13;
+  const auto head = read_record(p, end);
+  if (!head || !head->complete || op_of(*head) != kFileHeaderOp) return "a damaged file header";
+  const auto index_pos = binary_field(*head, "index_pos", 8);
+  const auto conn_count = binary_field(*head, "conn_count", 4);
+  const auto chunk_count = binary_field(*head, "chunk_count", 4);
+  if (!index_pos || !conn_count || !chunk_count) return "a damaged file header";
+  const std::uint64_t index_at = u64(*index_pos);
+  if (index_at == 0) return "no index (the bag was not closed)";
+  if (index_at < std::uint64_t(p - file) || index_at > std::uint64_t(end - file))
+    return "an index position outside the file";
+  const char* index = file + index_at;
+
+  std::set<std::uint32_t> connections;
+  auto connection = [&](const Record& r) {
+    const auto id = binary_field(r, "conn", 4);
+    const auto fields = connection_fields(r);
+    if (!id || !r.header.count("topic") || !fields || !fields->count("type") ||
+        !fields->count("md5sum"))
+      return false;
+    connections.insert(u32(id->data()));
+    return true;
+  };
+  std::map<std::uint64_t, ChunkSeen> chunks;  // by file offset
+  ChunkSeen* last_chunk = nullptr;
+  while (p < index) {
+    const auto r = read_record(p, index);
+    if (!r || !r->complete) return "a record cut off before the index";
+    const int op = op_of(*r);
+    if (op == kConnectionOp) {
+      if (!connection(*r)) return "a damaged connection record";
+      last_chunk = nullptr;  // a chunk's index records follow it directly
+    } else if (op == kChunkOp) {
+      const auto size = binary_field(*r, "size", 4);
+      const auto compression = r->header.find("compression");
+      if (!size || compression == r->header.end()) return "a damaged chunk header";
+      ChunkSeen& c = chunks[std::uint64_t(r->begin - file)];
+      c.uncompressed = u32(size->data());
+      c.compressed = compression->second != "none";
+      // rosbag allocates the uncompressed size before it decompresses.
+      if (c.compressed && c.uncompressed > kMaxChunkBytes)
+        return "a compressed chunk of " + std::to_string(c.uncompressed) + " bytes";
+      if (!c.compressed) {
+        if (c.uncompressed != r->size) return "a chunk whose size disagrees with its data";
+        for (const char* q = r->data; q < r->data + r->size;) {
+          const auto offset = std::uint32_t(q - r->data);
+          const auto inner = read_record(q, r->data + r->size);
+          if (!inner || !inner->complete) return "a record cut off inside a chunk";
+          const int inner_op = op_of(*inner);
+          if (inner_op == kConnectionOp) {
+            if (!connection(*inner)) return "a damaged connection record";
+          } else if (inner_op == kMessageOp) {
+            const auto id = binary_field(*inner, "conn", 4);
+            if (!id || !binary_field(*inner, "time", 8) || !connections.count(u32(id->data())))
+              return "a damaged message record";
+            c.message_offsets.insert(offset);
+          } else {
+            return "a record of op " + std::to_string(inner_op) + " inside a chunk";
+          }
+        }
+      }
+      last_chunk = &c;
+    } else if (op == kIndexOp) {
+      const auto ver = binary_field(*r, "ver", 4);
+      const auto id = binary_field(*r, "conn", 4);
+      const auto count = binary_field(*r, "count", 4);
+      if (!last_chunk || !ver || u32(ver->data()) != 1 || !id || !count ||
+          std::uint64_t(u32(count->data())) * 12 != r->size || !connections.count(u32(id->data())))
+        return "a damaged index record";
+      for (std::size_t i = 0; i < r->size; i += 12) {
+        const std::uint32_t offset = u32(r->data + i + 8);
+        if (last_chunk->compressed ? offset >= last_chunk->uncompressed
+                                   : !last_chunk->message_offsets.count(offset))
+          return "an index record pointing outside its chunk's messages";
+      }
+      if (!last_chunk->index_counts.emplace(u32(id->data()), u32(count->data())).second)
+        return "two index records of one connection after a chunk";
+    } else {
+      return "a record of op " + std::to_string(op) + " before the index";
+    }
+  }
+  if (p != index) return "an index position inside a record";
+  std::uint32_t conns_left = u32(conn_count->data()), chunks_left = u32(chunk_count->data());
+  if (chunks_left != chunks.size()) return "a chunk count that disagrees with the chunks";
+  while (p < end) {
+    const auto r = read_record(p, end);
+    if (!r || !r->complete) return "a record cut off in the index";
+    const int op = op_of(*r);
+    if (op == kConnectionOp && conns_left > 0 && chunks_left == chunks.size()) {
+      if (!connection(*r)) return "a damaged connection record in the index";
+      --conns_left;
+    } else if (op == kChunkInfoOp && chunks_left > 0) {
+      const auto ver = binary_field(*r, "ver", 4);
+      const auto pos = binary_field(*r, "chunk_pos", 8);
+      const auto count = binary_field(*r, "count", 4);
+      if (!ver || u32(ver->data()) != 1 || !pos || !binary_field(*r, "start_time", 8) ||
+          !binary_field(*r, "end_time", 8) || !count ||
+          std::uint64_t(u32(count->data())) * 8 != r->size)
+        return "a damaged chunk info record";
+      const auto chunk = chunks.find(u64(*pos));
+      if (chunk == chunks.end()) return "a chunk info record naming no chunk";
+      std::map<std::uint32_t, std::uint32_t> counts;
+      for (std::size_t i = 0; i < r->size; i += 8) counts[u32(r->data + i)] = u32(r->data + i + 4);
+      if (counts != chunk->second.index_counts)
+        return "a chunk info record that disagrees with its chunk's index";
+      --chunks_left;
+    } else {
+      return "an unexpected record of op " + std::to_string(op) + " in the index";
+    }
+  }
+  if (conns_left != 0 || chunks_left != 0) return "an index with records missing";
+  return "";
+}
+
+// ---- Recovery of bags without a usable index: a sequential scan of the records -------------
 
 struct Recovered {
   std::vector<Msg> messages;
@@ -141,90 +368,80 @@ struct Recovered {
   std::string stopped;  // why the scan ended before the end of the file, if it did
 };
 
-Recovered scan(const std::string& path, const std::string& topic, std::int64_t cap) {
-  std::ifstream in(path, std::ios::binary);
-  std::vector<char> buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+// One loop over the records, never recursion: a chunk's records are read in place, and a chunk
+// inside a chunk (which the format does not have) ends the scan.
+Recovered scan(const std::string& path, const std::string& buf, const std::string& topic,
+               std::int64_t cap) {
   Recovered out;
   out.file_bytes = buf.size();
-  static const char magic[] = "#ROSBAG V2.0\n";
-  if (buf.size() < 13 || std::memcmp(buf.data(), magic, 13) != 0)
-    throw BagError(path + ": not a rosbag v2.0 file");
-  std::map<std::uint32_t, std::pair<std::string, std::string>> conns;  // id -> topic, type+md5
+  const char* const file = buf.data();
+  const char* const end = file + buf.size();
+  std::map<std::uint32_t, std::pair<std::string, std::string>> conns;  // id -> topic, type
   std::map<std::uint32_t, std::string> md5s;
-  std::function<bool(const char*, const char*)> parse;  // false: stop the scan
-  parse = [&](const char* b, const char* e) -> bool {
-    std::size_t pos = 0;
-    while (pos < std::size_t(e - b)) {
-      auto rec = read_record(b, e, pos);
-      if (!rec) {
-        out.stopped = "a record is cut off";
-        return false;
+  const char* p = file + 13;
+  const char* chunk_end = nullptr;  // inside a chunk: where it ends
+  bool chunk_cut = false;           // that chunk runs past the end of the file
+  while (true) {
+    if (chunk_end && p >= chunk_end) {
+      if (chunk_cut) {
+        out.stopped = "a chunk is cut off";
+        break;
       }
-      const auto op_it = rec->header.find("op");
-      const int op = op_it == rec->header.end() || op_it->second.empty()
-                         ? -1
-                         : static_cast<unsigned char>(op_it->second[0]);
-      if (op == 0x05) {  // chunk: its records follow inside its data
-        if (rec->header["compression"] != "none") {
-          out.stopped = "a " + rec->header["compression"] + "-compressed chunk (not recoverable)";
-          return false;
-        }
-        // An unfinished chunk has size 0 in its header: its records run to the end of the file.
-        const char* ce = rec->size == 0 ? e : rec->data + rec->size;
-        if (!parse(rec->data, ce)) return false;
-        if (rec->size == 0) return true;
-        if (!rec->complete) {
-          out.stopped = "a chunk is cut off";
-          return false;
-        }
-      } else if (op == 0x07) {  // connection: its data is a header of topic, type, md5sum, ...
-        if (!rec->complete) return false;
-        std::size_t p = 0;
-        std::vector<char> wrapped(8 + rec->size);
-        const std::uint32_t len = std::uint32_t(rec->size), zero = 0;
-        std::memcpy(wrapped.data(), &len, 4);
-        std::memcpy(wrapped.data() + 4, rec->data, rec->size);
-        std::memcpy(wrapped.data() + 4 + rec->size, &zero, 4);
-        const auto fields = read_record(wrapped.data(), wrapped.data() + wrapped.size(), p);
-        if (!fields) return false;
-        std::uint32_t id = 0;
-        std::memcpy(&id, rec->header["conn"].data(),
-                    std::min<std::size_t>(4, rec->header["conn"].size()));
-        conns[id] = {rec->header["topic"],
-                     fields->header.count("type") ? fields->header.at("type") : ""};
-        md5s[id] = fields->header.count("md5sum") ? fields->header.at("md5sum") : "*";
-      } else if (op == 0x02) {  // message data
-        if (!rec->complete) {
-          out.stopped = "a message is cut off";
-          return false;
-        }
-        std::uint32_t id = 0;
-        std::memcpy(&id, rec->header["conn"].data(),
-                    std::min<std::size_t>(4, rec->header["conn"].size()));
-        const auto c = conns.find(id);
-        if (c == conns.end()) continue;
-        if (topic.empty() ? c->second.second != msg_type() : c->second.first != topic) continue;
-        check_connection(path, c->second.first, c->second.second, md5s[id]);
-        Msg m;
-        try {
-          ros::serialization::IStream s(
-              reinterpret_cast<std::uint8_t*>(const_cast<char*>(rec->data)),
-              std::uint32_t(rec->size));
-          ros::serialization::deserialize(s, m);
-        } catch (const std::exception& ex) {
-          out.stopped = std::string("a damaged message (") + ex.what() + ")";
-          return false;
-        }
-        out.messages.push_back(std::move(m));
-        out.good_bytes = std::size_t(rec->data + rec->size - buf.data());
-        if (cap > 0 && std::int64_t(out.messages.size()) >= cap) return false;
-      } else if (op == 0x04) {  // an index record follows every closed chunk: all before is sound
-        out.good_bytes = std::max(out.good_bytes, std::size_t(rec->data + rec->size - buf.data()));
-      }
+      chunk_end = nullptr;
     }
-    return true;
-  };
-  parse(buf.data() + 13, buf.data() + buf.size());
+    if (p >= end) break;
+    auto rec = read_record(p, chunk_end ? chunk_end : end);
+    if (!rec) {
+      out.stopped = "a record is cut off";
+      break;
+    }
+    const int op = op_of(*rec);
+    if (op == kChunkOp) {
+      if (chunk_end) {
+        out.stopped = "a chunk inside a chunk (the format does not nest them)";
+        break;
+      }
+      if (rec->header["compression"] != "none") {
+        out.stopped = "a " + rec->header["compression"] + "-compressed chunk (not recoverable)";
+        break;
+      }
+      // An unfinished chunk has no data length yet (0): its records run to the end of the file.
+      const bool unfinished = rec->complete && rec->size == 0;
+      chunk_end = unfinished ? end : rec->data + rec->size;
+      chunk_cut = !unfinished && !rec->complete;
+      p = rec->data;  // read its records next
+    } else if (op == kConnectionOp) {
+      const auto fields = connection_fields(*rec);
+      const auto id = binary_field(*rec, "conn", 4);
+      if (!rec->complete || !fields || !id) {
+        out.stopped = "a damaged connection record";
+        break;
+      }
+      const std::uint32_t conn = u32(id->data());
+      conns[conn] = {rec->header["topic"], fields->count("type") ? fields->at("type") : ""};
+      md5s[conn] = fields->count("md5sum") ? fields->at("md5sum") : "*";
+    } else if (op == kMessageOp) {
+      if (!rec->complete) {
+        out.stopped = "a message is cut off";
+        break;
+      }
+      const auto id = binary_field(*rec, "conn", 4);
+      const auto c = id ? conns.find(u32(id->data())) : conns.end();
+      if (c == conns.end()) continue;
+      if (topic.empty() ? c->second.second != msg_type() : c->second.first != topic) continue;
+      check_connection(path, c->second.first, c->second.second, md5s[c->first]);
+      try {
+        out.messages.push_back(decode(reinterpret_cast<const std::uint8_t*>(rec->data), rec->size));
+      } catch (const std::exception& ex) {
+        out.stopped = ex.what();
+        break;
+      }
+      out.good_bytes = std::size_t(rec->data + rec->size - file);
+      if (cap > 0 && std::int64_t(out.messages.size()) >= cap) break;
+    } else if (op == kIndexOp) {  // an index record follows every closed chunk: all before is sound
+      out.good_bytes = std::max(out.good_bytes, std::size_t(rec->data + rec->size - file));
+    }
+  }
   return out;
 }
 
@@ -327,22 +544,34 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
   };
   for (std::size_t b = 0; b < paths.size() && room(); ++b) {
     const std::string& path = paths[b];
-    if (!fs::is_regular_file(path)) throw BagError(path + ": no such bag file");
+    if (!fs::exists(path)) throw BagError(path + ": no such bag file");
+    std::string file;
+    try {
+      file = nn::read_regular_file(path);
+    } catch (const nn::FileError& e) {
+      throw BagError(e.what());
+    }
+    static const char magic[] = "#ROSBAG V2.0\n";
+    if (file.size() < 13 || std::memcmp(file.data(), magic, 13) != 0)
+      throw BagError(path + ": not a rosbag v2.0 file");
     const std::int64_t before = std::int64_t(result.transitions.size());
     auto take = [&](const Msg& m) {
       validator.check(path, std::int64_t(result.transitions.size()) - before, m);
       result.transitions.push_back(from_message(m, std::uint32_t(b)));
     };
+    const std::string any_topic_text =
+        options.topic.empty() ? std::string("any topic") : options.topic;
+    // Only a bag whose records and index check out is given to rosbag (see structure_problem).
+    std::string not_indexed = structure_problem(file.data(), file.data() + file.size());
     rosbag::Bag bag;
-    bool indexed = true;
-    std::string open_error;
-    try {
-      bag.open(path, rosbag::bagmode::Read);
-    } catch (const rosbag::BagException& e) {
-      indexed = false;
-      open_error = e.what();
+    if (not_indexed.empty()) {
+      try {
+        bag.open(path, rosbag::bagmode::Read);
+      } catch (const rosbag::BagException& e) {
+        not_indexed = e.what();
+      }
     }
-    if (indexed) {
+    if (not_indexed.empty()) {
       const bool any_topic = options.topic.empty();
       rosbag::View view;
       if (any_topic)
@@ -356,32 +585,36 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
                        " (topics: " + topics_of(bag) + ")");
       for (const auto* c : view.getConnections())
         check_connection(path, c->topic, c->datatype, c->md5sum);
+      std::vector<std::uint8_t> bytes;
       try {
         for (const rosbag::MessageInstance& mi : view) {
           if (!room()) break;
-          const auto m = mi.instantiate<Msg>();
-          if (!m)
-            throw BagError(path + ": a message on " + mi.getTopic() + " is not a " + msg_type());
-          take(*m);
+          bytes.resize(mi.size());
+          ros::serialization::OStream s(bytes.data(), std::uint32_t(bytes.size()));
+          mi.write(s);
+          take(decode(bytes.data(), bytes.size()));
         }
       } catch (const BagError&) {
         throw;
       } catch (const std::exception& e) {  // damage inside an indexed bag: keep what was read
-        result.warnings.push_back(path + ": damaged after " +
-                                  std::to_string(std::int64_t(result.transitions.size()) - before) +
+        const std::int64_t read = std::int64_t(result.transitions.size()) - before;
+        if (read == 0)
+          throw BagError(path + ": no transition could be read on " + any_topic_text + " (" +
+                         e.what() + ")");
+        result.warnings.push_back(path + ": damaged after " + std::to_string(read) +
                                   " transitions (" + e.what() + "); read up to the damage");
       }
       continue;
     }
-    // rosbag cannot open it: a bag that was never closed or was cut short loses its index.
+    // A bag that was never closed or was cut short has lost its index; a damaged one may lie.
     const std::int64_t cap = options.max_transitions > 0 ? options.max_transitions - before : 0;
-    const Recovered rec = scan(path, options.topic, cap);
+    const Recovered rec = scan(path, file, options.topic, cap);
     if (rec.messages.empty())
-      throw BagError(path + ": truncated or damaged (" + open_error + ") and no transitions on " +
-                     (options.topic.empty() ? std::string("any topic") : options.topic) +
-                     " could be recovered" + (rec.stopped.empty() ? "" : ": " + rec.stopped));
+      throw BagError(path + ": truncated or damaged (" + not_indexed + ") and no transitions on " +
+                     any_topic_text + " could be recovered" +
+                     (rec.stopped.empty() ? "" : ": " + rec.stopped));
     for (const auto& m : rec.messages) take(m);
-    result.warnings.push_back(path + ": not readable by rosbag (" + open_error + "); recovered " +
+    result.warnings.push_back(path + ": not readable by rosbag (" + not_indexed + "); recovered " +
                               std::to_string(rec.messages.size()) + " transitions from the first " +
                               std::to_string(rec.good_bytes) + " of " +
                               std::to_string(rec.file_bytes) + " bytes" +
@@ -401,6 +634,11 @@ pretrain::Experience read_experience(const std::vector<std::string>& paths,
     r.warnings.push_back(std::to_string(mismatched) +
                          " successors have an observation that differs from next_observation "
                          "(paired anyway)");
+  const auto known = tasks::task_names();
+  if (std::find(known.begin(), known.end(), e.task) == known.end())
+    r.warnings.push_back("task '" + e.task +
+                         "' is not a task of this build (`ntk_sac tasks`): its dimensions are "
+                         "not checked and it has no pretraining preset");
   if (warnings) warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
   return e;
 }

@@ -1,5 +1,6 @@
 // The table of every task, and model lookup.
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
@@ -77,6 +78,13 @@ std::vector<std::string> task_names() {
   std::vector<std::string> names;
   for (const auto& entry : registry()) names.push_back(entry.spec.name);
   return names;
+}
+
+bool is_task_name(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') return false;
+  return true;
 }
 
 std::vector<TaskSpec> task_specs() {

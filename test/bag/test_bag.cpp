@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <std_msgs/String.h>
+#include <sys/stat.h>
 
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <set>
 
 #include "ntk_sac/bag/transition_bag.h"
 
@@ -72,6 +75,26 @@ std::string error_of(F&& f) {
 #define EXPECT_CONTAINS(text, part) \
   EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
 
+std::string bytes_of(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+void write_bytes(const std::string& file, const std::string& bytes) {
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+}
+std::string u32_bytes(std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+std::string float_bytes(float v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+// A bag record field "name=value" with its length.
+std::string field(const std::string& name, const std::string& value) {
+  return u32_bytes(std::uint32_t(name.size() + 1 + value.size())) + name + "=" + value;
+}
+// A bag v2.0 file header record whose index_pos is 0 (a bag that was never closed).
+std::string unindexed_bag_start() {
+  const std::string fields = field("op", "\x03") + field("index_pos", std::string(8, '\0')) +
+                             field("conn_count", u32_bytes(0)) + field("chunk_count", u32_bytes(0));
+  return "#ROSBAG V2.0\n" + u32_bytes(std::uint32_t(fields.size())) + fields + u32_bytes(0);
+}
+
 TEST_F(BagTest, RoundTripAndPairs) {
   const auto ts = episodes("toy", 3);
   write(path("a.bag"), ts);
@@ -98,12 +121,15 @@ TEST_F(BagTest, RoundTripAndPairs) {
   EXPECT_EQ(e.num_pairs(), 3 * 19);
   EXPECT_EQ(e.obs_dim, 3);
   EXPECT_EQ(e.action_dim, 2);
-  EXPECT_TRUE(warnings.empty());  // next_observation (obs + 1) is the successor's observation
+  // next_observation (obs + 1) is the successor's observation: the only warning is the task's.
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_CONTAINS(warnings[0], "task 'toy' is not a task of this build");
   auto broken = ts;
   broken[3].next_observation[0] += 5;
   write(path("b.bag"), broken);
+  warnings.clear();
   read_experience({path("b.bag")}, {}, &warnings);
-  ASSERT_EQ(warnings.size(), 1u);
+  ASSERT_EQ(warnings.size(), 2u);
   EXPECT_CONTAINS(warnings[0], "1 successors have an observation that differs");
 }
 
@@ -254,6 +280,115 @@ TEST_F(BagTest, NotABagMissingFileAndUnwritablePath) {
   EXPECT_CONTAINS(error_of([&] { TransitionBagWriter w(path("no/such/dir/x.bag")); }),
                   "cannot write " + path("no/such/dir/x.bag"));
   EXPECT_CONTAINS(error_of([&] { read_transitions({}); }), "no bag given");
+}
+
+TEST_F(BagTest, NestedChunksAreRefusedWithoutRecursion) {
+  // 100000 chunk records, each inside the previous one's data: the scanner must not recurse.
+  const int depth = 100000;
+  const std::string head_fields = field("op", "\x05") + field("compression", "none");
+  const std::size_t record = 4 + head_fields.size() + 9 + 4 + 4;  // + size field, data length
+  std::string b = unindexed_bag_start();
+  for (int i = 0; i < depth; ++i) {
+    const auto inside = std::uint32_t(std::size_t(depth - 1 - i) * record);
+    const std::string fields = head_fields + field("size", u32_bytes(inside));
+    b += u32_bytes(std::uint32_t(fields.size())) + fields + u32_bytes(inside);
+  }
+  write_bytes(path("nested.bag"), b);
+  const auto err = error_of([&] { read_transitions({path("nested.bag")}); });
+  EXPECT_CONTAINS(err, path("nested.bag"));
+  EXPECT_CONTAINS(err, "a chunk inside a chunk");
+}
+
+TEST_F(BagTest, LengthFieldsAreBoundedByTheMessage) {
+  write(path("a.bag"), episodes("toy", 2));
+  const std::string good = bytes_of(path("a.bag"));
+  // The action of step s of episode 0 is 0.01 s - 0.5 i: its length field precedes it.
+  auto action_of_step = [&](int step) {
+    const float a0 = 0.01f * float(step) - 0.5f * 0, a1 = 0.01f * float(step) - 0.5f * 1;
+    const auto at = good.find(u32_bytes(2) + float_bytes(a0) + float_bytes(a1));
+    EXPECT_NE(at, std::string::npos);
+    return at;
+  };
+  std::string b = good;
+  b.replace(action_of_step(5), 4, u32_bytes((1u << 30) + 1));
+  write_bytes(path("later.bag"), b);
+  const auto r = read_transitions({path("later.bag")});
+  EXPECT_EQ(r.transitions.size(), 5u);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_CONTAINS(r.warnings[0], "action of 1073741825 values");
+  b = good;
+  b.replace(action_of_step(0), 4, u32_bytes((1u << 30) + 1));
+  write_bytes(path("first.bag"), b);
+  const auto err = error_of([&] { read_transitions({path("first.bag")}); });
+  EXPECT_CONTAINS(err, path("first.bag") + ": no transition could be read");
+  EXPECT_CONTAINS(err, "action of 1073741825 values");
+}
+
+TEST_F(BagTest, DamagedIndexNeverCrashes) {
+  write(path("a.bag"), episodes("toy", 2, 4), 300);  // several chunks, each with its index
+  const std::string good = bytes_of(path("a.bag"));
+  auto read_or_refuse = [&](const std::string& bytes, const std::string& what) {
+    write_bytes(path("bad.bag"), bytes);
+    try {
+      read_transitions({path("bad.bag")});
+    } catch (const BagError&) {
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << what << ": " << e.what();
+    }
+  };
+  const auto index_pos = good.rfind(field("op", "\x07"));  // the index: connections, chunk infos
+  ASSERT_NE(index_pos, std::string::npos);
+  std::string junk = good;
+  for (std::size_t i = index_pos; i < std::min(junk.size(), index_pos + 200); ++i)
+    junk[i] = char(0xA5 ^ i);
+  read_or_refuse(junk, "200 junk bytes in the index");
+  // Flipped bytes: every byte of the index, of each chunk's index records, and every 29th byte
+  // elsewhere (each read opens rosbag, whose plugin loading costs ~15 ms).
+  std::set<std::size_t> where;
+  for (std::size_t i = index_pos; i < good.size(); ++i) where.insert(i);
+  for (std::size_t i = 13; i < good.size(); i += 29) where.insert(i);
+  const std::string index_op = field("op", "\x04");
+  for (auto at = good.find(index_op); at != std::string::npos; at = good.find(index_op, at + 1))
+    for (std::size_t i = at - 4; i < std::min(good.size(), at + 64); ++i) where.insert(i);
+  for (std::size_t i : where) {
+    std::string b = good;
+    b[i] = char(b[i] ^ 0xFF);
+    read_or_refuse(b, "byte " + std::to_string(i) + " flipped");
+  }
+  EXPECT_GT(where.size(), 300u);
+}
+
+TEST_F(BagTest, NonFiniteRewardsAndNextObservationsAreRefused) {
+  auto ts = episodes("toy", 1);
+  ts[4].reward = std::numeric_limits<double>::quiet_NaN();
+  write(path("reward.bag"), ts);
+  auto err = error_of([&] { read_transitions({path("reward.bag")}); });
+  EXPECT_CONTAINS(err, "message 4 has a non-finite reward");
+  ts = episodes("toy", 1);
+  ts[7].next_observation[1] = std::numeric_limits<float>::infinity();
+  write(path("next.bag"), ts);
+  err = error_of([&] { read_transitions({path("next.bag")}); });
+  EXPECT_CONTAINS(err, "message 7 has a non-finite next_observation");
+}
+
+TEST_F(BagTest, TaskNamesAreNamesNeverPaths) {
+  write(path("empty.bag"), episodes("", 1));
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("empty.bag")}); }), "has no task name");
+  write(path("path.bag"), episodes("../../etc/passwd", 1));
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("path.bag")}); }),
+                  "task '../../etc/passwd', which is not a task name");
+  write(path("unknown.bag"), episodes("foo_bar", 1));
+  std::vector<std::string> warnings;
+  const auto e = read_experience({path("unknown.bag")}, {}, &warnings);
+  EXPECT_EQ(e.task, "foo_bar");
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_CONTAINS(warnings[0], "task 'foo_bar' is not a task of this build");
+}
+
+TEST_F(BagTest, FifoIsRefusedNotOpened) {
+  ASSERT_EQ(::mkfifo(path("fifo.bag").c_str(), 0600), 0);
+  EXPECT_CONTAINS(error_of([&] { read_transitions({path("fifo.bag")}); }),
+                  path("fifo.bag") + ": not a regular file");
 }
 
 }  // namespace

@@ -166,6 +166,10 @@ std::uint64_t random_policy_seed(std::uint64_t seed, std::uint64_t episode);
 
 /// Every task name, sorted.
 std::vector<std::string> task_names();
+/// What a task name may be, wherever one is read (bags, requests, options): never a path.
+inline constexpr const char* kTaskNameRule = "1 to 64 letters, digits, '_' or '-'";
+/// Whether `name` follows kTaskNameRule (whether or not this build has the task).
+bool is_task_name(const std::string& name);
 /// Creates a task by name and resets it with seed 0; throws std::invalid_argument listing the valid
 /// names if unknown, std::runtime_error naming the file and MuJoCo's message if the model fails to
 /// load.
