@@ -339,6 +339,11 @@ void add_ntk(CLI::App& app) {
       } catch (const nn::CheckpointError& err) {
         throw UsageError(err.what());
       }
+      // Same dimensions are not the same task: a critic file that names its task must match.
+      if (const auto task = c.metadata.find("task");
+          task != c.metadata.end() && task->second != e.task)
+        throw UsageError(a->critics[i] + ": critic of task " + task->second +
+                         " (its metadata), the bag is of task " + e.task);
       if (c.spec.obs_dim != e.obs_dim || c.spec.action_dim != e.action_dim)
         throw UsageError(a->critics[i] + ": critic for obs " + std::to_string(c.spec.obs_dim) +
                          " + action " + std::to_string(c.spec.action_dim) + ", the bag has obs " +

@@ -12,7 +12,9 @@
 #include <stdexcept>
 #include <utility>
 
+#include "ntk_sac/nn/files.h"
 #include "ntk_sac/pretrain/objective.h"
+#include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::pretrain {
 
@@ -70,18 +72,37 @@ std::string config_directory() {
 #endif
 }
 
+namespace {
+constexpr std::uint64_t kMaxPresetBytes = 1 << 20;  // a preset is a few lines
+}  // namespace
+
 bool apply_task_preset(const std::string& task, PretrainConfig& config,
                        const std::string& config_dir) {
+  if (!tasks::is_task_name(task))
+    throw std::invalid_argument("'" + task + "' is not a task name (" + tasks::kTaskNameRule + ")");
   const std::string dir = config_dir.empty() ? config_directory() : config_dir;
   const std::string path = dir + "/tasks/" + task + ".yaml";
-  if (!std::filesystem::is_regular_file(path)) return false;
+  if (!std::filesystem::exists(path)) return false;
+  std::string text;
+  try {
+    text = nn::read_regular_file(path, kMaxPresetBytes);
+  } catch (const nn::FileError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  apply_preset_text(text, path, config);
+  return true;
+}
+
+void apply_preset_text(const std::string& text, const std::string& path, PretrainConfig& config) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw std::invalid_argument(path + ": " + e.what());
   }
-  const YAML::Node p = root["pretrain"] ? root["pretrain"] : root;
+  const YAML::Node p = root.IsMap() && root["pretrain"] ? root["pretrain"] : root;
+  if (p.IsNull()) return;  // an empty preset
+  if (!p.IsMap()) throw std::invalid_argument(path + ": not a mapping of pretraining settings");
   try {
     for (const auto& kv : p) {
       const auto key = kv.first.as<std::string>();
@@ -107,7 +128,6 @@ bool apply_task_preset(const std::string& task, PretrainConfig& config,
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(path + ": " + e.what());
   }
-  return true;
 }
 
 bool resolve_hyperparameters(const std::string& task, const ExplicitHyperparameters& given,

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ntk_sac/nn/files.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/tasks/task.h"
 
@@ -260,11 +261,11 @@ StudyFile parse_study(const std::string& text, const std::string& source) {
 }
 
 StudyFile load_study(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument("cannot read study file '" + path + "'");
-  std::stringstream s;
-  s << in.rdbuf();
-  return parse_study(s.str(), path);
+  try {
+    return parse_study(nn::read_regular_file(path, 1 << 20), path);
+  } catch (const nn::FileError& e) {
+    throw std::invalid_argument(std::string("cannot read study file: ") + e.what());
+  }
 }
 
 std::vector<Run> expand(const StudyFile& study, const std::string& dir) {

@@ -112,6 +112,17 @@ json_check "$tmp/ntk.json" "j['n'] == 8 and all(k in j for k in ('mean_diagonal'
 expect_status 2 "ntk --png into a missing directory" -- "$bin" ntk --critic "$tmp/preset.safetensors" --bag "$bag" --png "$tmp/missing/K.png"
 grep -q -- "--png" "$tmp/err" || fail "ntk --png: the message does not name the option"
 expect_status 2 "ntk --csv into a missing directory" -- "$bin" ntk --critic "$tmp/preset.safetensors" --bag "$bag" --csv "$tmp/missing/K.csv"
+# ---- input files: only regular files, and a critic only with a bag of its task -----------------
+mkfifo "$tmp/fifo"
+expect_status 2 "ntk --critic FIFO" -- timeout 20 "$bin" ntk --critic "$tmp/fifo" --bag "$bag"
+grep -q "fifo: not a regular file (a FIFO)" "$tmp/err" || fail "ntk --critic FIFO: $(cat "$tmp/err")"
+expect_status 2 "ntk --bag FIFO" -- timeout 20 "$bin" ntk --critic "$tmp/preset.safetensors" --bag "$tmp/fifo"
+expect_status 2 "pretrain --init FIFO" -- timeout 20 "$bin" pretrain --bag "$bag" --init "$tmp/fifo" --out "$tmp/x.safetensors"
+expect_status 2 "train --critic-init FIFO" -- timeout 20 "$bin" train --task cartpole_swingup --steps 10 --critic-init "$tmp/fifo" --out "$tmp/fifo_run"
+expect_status 0 "collect cartpole_balance (the dimensions of cartpole_swingup)" -- "$bin" collect --task cartpole_balance --episodes 1 --action-repeat 8 --out "$tmp/balance.bag"
+expect_status 2 "ntk: a cartpole_swingup critic on a cartpole_balance bag" -- "$bin" ntk --critic "$tmp/preset.safetensors" --bag "$tmp/balance.bag" --n 8
+grep -q "critic of task cartpole_swingup (its metadata), the bag is of task cartpole_balance" "$tmp/err" ||
+  fail "ntk of another task: $(cat "$tmp/err")"
 expect_status 2 "render --out into a missing directory" -- "$bin" render --task cartpole_swingup --out "$tmp/missing/frame.png"
 
 # ---- SIGINT -------------------------------------------------------------------------------------

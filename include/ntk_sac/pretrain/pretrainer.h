@@ -61,9 +61,12 @@ struct PretrainConfig {
 
 /// Table A.1's presets and the rest, from config/tasks/<task>.yaml (keys mu, a, b, lr, epochs,
 /// batch, num_u). Only the keys present are applied. Returns false if there is no file for `task`;
-/// throws std::invalid_argument (naming the file) for one that cannot be read or has another key.
+/// throws std::invalid_argument (naming the file) for one that cannot be read or has another key,
+/// and for a `task` that is not a task name (tasks::is_task_name: never a path).
 bool apply_task_preset(const std::string& task, PretrainConfig& config,
                        const std::string& config_dir = {});
+/// The preset file's text applied to `config` (as apply_task_preset; `source` names it in errors).
+void apply_preset_text(const std::string& text, const std::string& source, PretrainConfig& config);
 
 /// The hyperparameters a caller gives explicitly (a flag of `ntk_sac pretrain`, a field of the
 /// PretrainCritic service): set ones are used as they are, 0 included.
