@@ -431,18 +431,24 @@ TrainConfig train_config_from_yaml(const std::string& text) {
   require(root.IsMap(), "config.yaml: not a mapping of settings");
   TrainConfig c;
   std::set<std::string> seen;
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    const std::string where = "config.yaml line " + std::to_string(kv.first.Mark().line + 1);
-    require(seen.insert(key).second, where + ": '" + key + "' given twice");
-    try {
-      const Setting& setting = find_setting(key);
-      require(setting.name == key,
-              "unknown setting '" + key + "' (did you mean " + setting.name + "?)");
-      setting.set(c, as_text(kv.second, key));
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(where + ": " + e.what());
+  try {
+    for (const auto& kv : root) {
+      require(kv.first.IsScalar(), "config.yaml line " + std::to_string(kv.first.Mark().line + 1) +
+                                       ": a setting name expected");
+      const std::string key = kv.first.as<std::string>();
+      const std::string where = "config.yaml line " + std::to_string(kv.first.Mark().line + 1);
+      require(seen.insert(key).second, where + ": '" + key + "' given twice");
+      try {
+        const Setting& setting = find_setting(key);
+        require(setting.name == key,
+                "unknown setting '" + key + "' (did you mean " + setting.name + "?)");
+        setting.set(c, as_text(kv.second, key));
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(where + ": " + e.what());
+      }
     }
+  } catch (const YAML::Exception& e) {  // a shape not expected anywhere in the table
+    throw std::invalid_argument(std::string("config.yaml: ") + e.what());
   }
   return c;
 }

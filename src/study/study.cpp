@@ -161,7 +161,9 @@ std::string Pretraining::describe() const {
   return s;
 }
 
-StudyFile parse_study(const std::string& text, const std::string& source) {
+namespace {
+
+StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
   const Reader r{source};
   YAML::Node root;
   try {
@@ -191,8 +193,10 @@ StudyFile parse_study(const std::string& text, const std::string& source) {
         const int n = r.number<int>(v, key);
         if (n <= 0) r.fail(v, "seeds: a positive count or a list of seeds");
         for (int s = 1; s <= n; ++s) study.seeds.push_back(std::uint64_t(s));
-      } else {
+      } else if (v.IsSequence()) {
         for (const auto& item : v) study.seeds.push_back(r.number<std::uint64_t>(item, key));
+      } else {
+        r.fail(v, "seeds: a positive count or a list of seeds");
       }
     } else if (key == "steps") {
       study.steps = r.number<std::int64_t>(v, key);
@@ -258,6 +262,16 @@ StudyFile parse_study(const std::string& text, const std::string& source) {
     }
   }
   return study;
+}
+
+}  // namespace
+
+StudyFile parse_study(const std::string& text, const std::string& source) {
+  try {
+    return parse_study_yaml(text, source);
+  } catch (const YAML::Exception& e) {  // a shape the reader did not expect: a key that is a list
+    throw std::invalid_argument(source + ": " + e.what());
+  }
 }
 
 StudyFile load_study(const std::string& path) {

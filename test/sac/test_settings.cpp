@@ -76,6 +76,9 @@ TEST(Settings, BadKeysAndValuesAreNamedWithTheirLine) {
   expect_refused("seed: 1\nseed: 2\n", "line 2: 'seed' given twice");
   expect_refused("activation: sigmoid\n", "activation:");
   expect_refused("- 1\n- 2\n", "not a mapping");
+  // A key that is a list or a mapping (found by fuzzing; yaml-cpp's exception escaped).
+  expect_refused("? [steps, 2]\n: 1\n", "config.yaml line 1: a setting name expected");
+  expect_refused("steps: 10\n? {a: 1}\n: 2\n", "config.yaml line 2: a setting name expected");
 }
 
 TEST(Settings, ValidationNamesTheSettingAndTheValue) {

@@ -98,6 +98,10 @@ TEST(Study, BadFilesAreRefusedNamingTheLine) {
   expect_refused(head + "conditions:\n  a: {seed: 3}\n", "'seed' is decided by the study");
   expect_refused(head + "conditions:\n  a: {pretrain: {epoch: 3}}\n",
                  "pretrain: unknown key 'epoch'");
+  // Shapes yaml-cpp cannot take as the reader asks (found by fuzzing; its exception escaped).
+  expect_refused("tasks: [cartpole_swingup]\nseeds:\n  a: 2\nsteps: 1\nconditions: {a: {}}\n",
+                 "s.yaml line 3: seeds: a positive count or a list of seeds");
+  expect_refused("tasks: [cartpole_swingup]\nseeds: [1]\nsteps: 1\n? [x]\n: 1\n", "s.yaml");
   expect_refused(head + "conditions:\n  a: {}\nbaseline: b\n", "baseline 'b' is no condition");
   expect_refused(head + "colors: 3\nconditions:\n  a: {}\n", "s.yaml line 4: unknown key 'colors'");
   expect_refused(head, "no conditions");
