@@ -134,6 +134,18 @@ TEST(Presets, ExplicitValueOverPresetOverDefault) {
   std::ofstream(dir / "tasks" / "bad.yaml") << "pretrain:\n  a: [1, 2]\n";
   PretrainConfig bad;
   EXPECT_THROW(resolve_hyperparameters("bad", {}, bad, true, dir.string()), std::invalid_argument);
+
+  // A task name (from a bag or a request) never becomes a path: ../outside is refused, not read.
+  std::ofstream(dir / "outside.yaml") << "pretrain:\n  a: 3\n";
+  PretrainConfig escaped;
+  try {
+    apply_task_preset("../outside", escaped, dir.string());
+    ADD_FAILURE() << "a preset outside tasks/ was read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'../outside' is not a task name"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(escaped.a, defaults.a);
   fs::remove_all(dir);
 }
 
