@@ -269,6 +269,7 @@ std::string structure_problem(const char* file, const char* end) {
     connections.insert(u32(id->data()));
     return true;
   };
+  std::set<std::uint32_t> indexed;            // connections the index records name
   std::map<std::uint64_t, ChunkSeen> chunks;  // by file offset
   ChunkSeen* last_chunk = nullptr;
   while (p < index) {
@@ -313,8 +314,9 @@ std::string structure_problem(const char* file, const char* end) {
       const auto id = binary_field(*r, "conn", 4);
       const auto count = binary_field(*r, "count", 4);
       if (!last_chunk || !ver || u32(ver->data()) != 1 || !id || !count ||
-          std::uint64_t(u32(count->data())) * 12 != r->size || !connections.count(u32(id->data())))
+          std::uint64_t(u32(count->data())) * 12 != r->size)
         return "a damaged index record";
+      indexed.insert(u32(id->data()));  // its connection may be inside a compressed chunk
       for (std::size_t i = 0; i < r->size; i += 12) {
         const std::uint32_t offset = u32(r->data + i + 8);
         if (last_chunk->compressed ? offset >= last_chunk->uncompressed
@@ -357,6 +359,8 @@ std::string structure_problem(const char* file, const char* end) {
     }
   }
   if (conns_left != 0 || chunks_left != 0) return "an index with records missing";
+  for (std::uint32_t id : indexed)
+    if (!connections.count(id)) return "an index record of a connection the bag does not have";
   return "";
 }
 

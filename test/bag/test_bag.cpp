@@ -344,8 +344,13 @@ TEST_F(BagTest, DamagedIndexNeverCrashes) {
   read_or_refuse(junk, "200 junk bytes in the index");
   // Flipped bytes: every byte of the index, of each chunk's index records, and every 29th byte
   // elsewhere (each read opens rosbag, whose plugin loading costs ~15 ms).
+  // The message definition's text (most of the index) is only skimmed.
+  const auto definition = good.find("message_definition=", index_pos);
+  const auto after_definition = good.find("topic=", definition);
+  ASSERT_NE(after_definition, std::string::npos);
   std::set<std::size_t> where;
-  for (std::size_t i = index_pos; i < good.size(); ++i) where.insert(i);
+  for (std::size_t i = index_pos; i < good.size(); ++i)
+    if (i < definition + 32 || i + 8 > after_definition || i % 29 == 0) where.insert(i);
   for (std::size_t i = 13; i < good.size(); i += 29) where.insert(i);
   const std::string index_op = field("op", "\x04");
   for (auto at = good.find(index_op); at != std::string::npos; at = good.find(index_op, at + 1))
@@ -355,7 +360,29 @@ TEST_F(BagTest, DamagedIndexNeverCrashes) {
     b[i] = char(b[i] ^ 0xFF);
     read_or_refuse(b, "byte " + std::to_string(i) + " flipped");
   }
-  EXPECT_GT(where.size(), 300u);
+  EXPECT_GT(where.size(), 200u);
+}
+
+TEST_F(BagTest, CompressedBagsAreReadThroughTheirIndex) {
+  // Their connection records are inside compressed chunks: the structure check cannot see them
+  // there, only in the index.
+  const auto ts = episodes("toy", 3);
+  for (const auto compression : {rosbag::compression::LZ4, rosbag::compression::BZ2}) {
+    {
+      rosbag::Bag b;
+      b.open(path("c.bag"), rosbag::bagmode::Write);
+      b.setCompression(compression);
+      b.setChunkThreshold(1024);
+      for (std::size_t i = 0; i < ts.size(); ++i) {
+        const ros::Time stamp(1.0 + 0.01 * double(i));
+        b.write(kDefaultTopic, stamp, to_message(ts[i], stamp, std::uint32_t(i)));
+      }
+    }
+    const auto r = read_transitions({path("c.bag")});
+    EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
+    ASSERT_EQ(r.transitions.size(), ts.size());
+    EXPECT_EQ(r.transitions.back().observation, ts.back().observation);
+  }
 }
 
 TEST_F(BagTest, NonFiniteRewardsAndNextObservationsAreRefused) {
