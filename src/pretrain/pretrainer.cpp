@@ -431,7 +431,11 @@ PretrainResult pretrain(const Experience& experience, const PretrainConfig& conf
     spec.activation = cfg.activation;
     init = make_critic<double>(spec, cfg.seed);
   } else {
-    init = load_critic<double>(cfg.init_path);
+    try {  // a bad init file is bad input, refused before any work like the other options
+      init = load_critic<double>(cfg.init_path);
+    } catch (const nn::CheckpointError& e) {
+      throw std::invalid_argument(e.what());
+    }
     if (init.spec.obs_dim != experience.obs_dim || init.spec.action_dim != experience.action_dim)
       throw std::invalid_argument(cfg.init_path + ": critic for obs " +
                                   std::to_string(init.spec.obs_dim) + " + action " +

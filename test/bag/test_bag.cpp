@@ -346,7 +346,7 @@ TEST_F(BagTest, DamagedIndexNeverCrashes) {
   // elsewhere (each read opens rosbag, whose plugin loading costs ~15 ms).
   // The message definition's text (most of the index) is only skimmed.
   const auto definition = good.find("message_definition=", index_pos);
-  const auto after_definition = good.find("topic=", definition);
+  const auto after_definition = good.find("type=", definition);
   ASSERT_NE(after_definition, std::string::npos);
   std::set<std::size_t> where;
   for (std::size_t i = index_pos; i < good.size(); ++i)

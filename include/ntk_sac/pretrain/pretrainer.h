@@ -121,8 +121,9 @@ struct PretrainResult {
 using ProgressCallback = std::function<void(const EpochProgress&)>;
 
 /// Pretrains both heads independently (own initialisation, own U draws, own minibatch order).
-/// Throws std::invalid_argument for a bad config or an experience that does not fit the critic
-/// (before any work), nn::CheckpointError for an unreadable init file or unwritable output.
+/// Throws std::invalid_argument for a bad config, an init file that cannot be read or is not a
+/// valid critic file, or an experience that does not fit the critic (before any work);
+/// nn::CheckpointError for an unwritable output.
 /// Divergence (a non-finite objective, gradient or parameter) and cancellation are reported in
 /// the result; the last finite epoch is then what out_path holds.
 PretrainResult pretrain(const Experience& experience, const PretrainConfig& config,
