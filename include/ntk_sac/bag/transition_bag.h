@@ -69,14 +69,19 @@ struct ReadResult {
 };
 
 /// Reads the transitions of every bag in order. Throws BagError naming the bag for: a missing or
-/// unreadable file, a file that is not a bag, no messages on the topic (or, with an empty topic,
-/// no ntk_sac/Transition at all), another message type on it, another task than expected,
-/// dimensions that differ between messages or from the task's, non-finite observations or
-/// actions, a truncated bag from which nothing could be recovered.
+/// unreadable file, one that is not a regular file (a FIFO), a file that is not a bag, no
+/// messages on the topic (or, with an empty topic, no ntk_sac/Transition at all), another message
+/// type on it, a message without a task name or whose task is not a name (tasks::is_task_name),
+/// another task than expected, dimensions that differ between messages or from the task's,
+/// non-finite observations, actions, rewards or next_observations, a bag of which not one
+/// transition could be read, a truncated bag from which nothing could be recovered. A bag is
+/// given to rosbag only if its records and index check out with bounds on every length; any
+/// other is scanned record by record (see docs/pretraining.md, "Reading").
 ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOptions& options = {});
 
 /// read_transitions, then pretrain::make_experience (pairs within each bag's episodes).
-/// Warnings (including successors whose observation differs from next_observation) are appended.
+/// Warnings (including successors whose observation differs from next_observation, and a task
+/// this build does not have) are appended.
 pretrain::Experience read_experience(const std::vector<std::string>& paths,
                                      const ReadOptions& options = {},
                                      std::vector<std::string>* warnings = nullptr);
