@@ -210,6 +210,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME multi_seed_ends COMMAND bash ${PROJECT_SOURCE_DIR}/test/launch/multi_seed_ends.sh
     ${CATKIN_DEVEL_PREFIX})
   set_tests_properties(multi_seed_ends PROPERTIES TIMEOUT 200)
+  # The libFuzzer targets of test/fuzz/ (clang, ASAN+UBSAN): built against the libraries above,
+  # every saved crash input replayed, then each target fuzzed for 20 s.
+  get_filename_component(workspace_dir ${CATKIN_DEVEL_PREFIX} DIRECTORY)
+  add_test(NAME fuzz COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh 20)
+  set_tests_properties(fuzz PROPERTIES TIMEOUT 600 ENVIRONMENT "NTK_SAC_WS=${workspace_dir}")
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)

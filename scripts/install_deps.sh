@@ -16,8 +16,8 @@ packages=(
   # core library (libqhull-dev: Debian's mujoco CMake config names its include directory)
   libeigen3-dev libmujoco-dev libqhull-dev libegl-dev libegl-mesa0 libgl-dev libpng-dev nlohmann-json3-dev
   libcli11-dev libyaml-cpp-dev libopenblas0-openmp
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks (clang, libclang-rt-14-dev: the libFuzzer targets of scripts/fuzz.sh)
+  libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
   # studies: plots (scripts/plot_study.py) and GNU parallel for `ntk_sac study plan`
   python3-matplotlib parallel
   # the Slurm test: a one-node cluster of this machine (test/cli/test_slurm.sh)

@@ -7,7 +7,8 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 ws=${NTK_SAC_WS:-$repo/build/ws}
 export PATH=/usr/bin:$PATH
 # rostest's master must be reachable by name, and logs stay out of ~/.ros (docs/ros_on_debian.md).
-export ROS_HOSTNAME=localhost ROS_MASTER_URI=http://localhost:11311
+# A ROS_MASTER_URI already set picks the rostests' port (several suites on one machine).
+export ROS_HOSTNAME=localhost ROS_MASTER_URI=${ROS_MASTER_URI:-http://localhost:11311}
 export ROS_HOME=${ROS_HOME:-$ws/ros_home} ROS_LOG_DIR=${ROS_LOG_DIR:-$ws/ros_home/log}
 
 echo "== clang-format"
