@@ -339,13 +339,14 @@ void add_ntk(CLI::App& app) {
     if (a->bags.empty() == a->probe.empty()) throw UsageError("ntk: give --bag or --probe");
     nn::MatrixD x;
     int obs_dim = 0, action_dim = 0;
-    std::string probe;
+    std::string probe, task;
     if (!a->probe.empty()) {
       try {
         const sac::NtkProbe p = sac::load_ntk_probe(a->probe);
         x = p.state_action();
         obs_dim = int(p.obs.cols());
         action_dim = int(p.action.cols());
+        task = p.task;
         probe = "all " + std::to_string(p.size()) + " of the probe file " + a->probe;
       } catch (const nn::CheckpointError& err) {
         throw UsageError(err.what());
@@ -356,6 +357,7 @@ void add_ntk(CLI::App& app) {
                                         pretrain::probe_indices(e, a->n, a->shuffle));
       obs_dim = e.obs_dim;
       action_dim = e.action_dim;
+      task = e.task;
       probe = pretrain::describe_probe(e, a->n, a->shuffle);
     }
     std::vector<nn::MatrixD> kernels;
@@ -369,6 +371,10 @@ void add_ntk(CLI::App& app) {
       } catch (const nn::CheckpointError& err) {
         throw UsageError(err.what());
       }
+      // Same dimensions are not the same task: a critic file that names its task must match.
+      if (const auto t = c.metadata.find("task"); t != c.metadata.end() && t->second != task)
+        throw UsageError(a->critics[i] + ": critic of task " + t->second + " (its metadata), the " +
+                         (a->probe.empty() ? "bag" : "probe") + " is of task " + task);
       if (c.spec.obs_dim != obs_dim || c.spec.action_dim != action_dim)
         throw UsageError(a->critics[i] + ": critic for obs " + std::to_string(c.spec.obs_dim) +
                          " + action " + std::to_string(c.spec.action_dim) + ", the " +

@@ -56,6 +56,10 @@ void NtkProbe::read_from(const nn::SafeTensors& st, const std::string& prefix, i
   st.read(prefix + "reward", {n}, reward.data());
   st.read(prefix + "next_obs", {n, obs_dim}, next_obs.data());
   st.read(prefix + "not_done", {n}, not_done.data());
+  for (const auto* m : {&obs, &action, &reward, &next_obs, &not_done})
+    if (!m->allFinite())
+      throw nn::CheckpointError(st.source + ": the NTK probe (" + prefix +
+                                "*) holds non-finite values");
 }
 
 NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed) {
@@ -109,6 +113,7 @@ NtkProbe load_ntk_probe(const std::string& path) {
   };
   NtkProbe p;
   p.read_from(st, "", dim("obs_dim"), dim("action_dim"));
+  p.task = st.meta("task");
   return p;
 }
 

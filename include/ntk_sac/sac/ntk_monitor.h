@@ -45,6 +45,7 @@ std::string ntk_row(const NtkRecord& r);
 /// The probe's transitions, one per row.
 struct NtkProbe {
   nn::MatrixF obs, action, reward, next_obs, not_done;  // n x O, n x A, n x 1, n x O, n x 1
+  std::string task;                                     ///< of the run (a probe file's metadata)
   int size() const { return int(obs.rows()); }
   /// concat(obs, action) in double: the rows the NTK is computed on.
   nn::MatrixD state_action() const;
