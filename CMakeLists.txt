@@ -38,7 +38,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
+  LIBRARIES ntk_sac_support ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   CATKIN_DEPENDS geometry_msgs message_runtime rosbag rosgraph_msgs roscpp sensor_msgs std_msgs
                  std_srvs tf2_msgs tf2_ros
   DEPENDS EIGEN3)
@@ -79,18 +79,22 @@ function(ntk_sac_ros_target target)
   target_include_directories(${target} SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
 endfunction()
 
+# Support: atomic output files, used by every subsystem that writes.
+add_library(ntk_sac_support src/support/atomic_file.cpp)
+ntk_sac_core_target(ntk_sac_support)
+
 # Neural networks: layers over one parameter buffer, optimisers, checkpoints.
 file(GLOB nn_sources CONFIGURE_DEPENDS src/nn/*.cpp)
 add_library(ntk_sac_nn ${nn_sources})
 ntk_sac_core_target(ntk_sac_nn)
-target_link_libraries(ntk_sac_nn PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-  ${CMAKE_DL_LIBS})
+target_link_libraries(ntk_sac_nn PUBLIC ntk_sac_support OpenMP::OpenMP_CXX
+  nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 # Tasks: DeepMind Control tasks in MuJoCo 2.2, headless rendering.
 file(GLOB tasks_sources CONFIGURE_DEPENDS src/tasks/*.cpp)
 add_library(ntk_sac_tasks ${tasks_sources})
 ntk_sac_core_target(ntk_sac_tasks)
-target_link_libraries(ntk_sac_tasks PUBLIC mujoco::mujoco ${EGL_LIBRARY} PNG::PNG)
+target_link_libraries(ntk_sac_tasks PUBLIC ntk_sac_support mujoco::mujoco ${EGL_LIBRARY} PNG::PNG)
 target_compile_definitions(ntk_sac_tasks PRIVATE
   NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
   NTK_SAC_INSTALL_MODEL_DIR="${share_dir}/models")
@@ -161,7 +165,7 @@ endforeach()
 # ---------------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  foreach(subsystem nn tasks sac pretrain study bag)
+  foreach(subsystem support nn tasks sac pretrain study bag)
     file(GLOB test_sources CONFIGURE_DEPENDS test/${subsystem}/*.cpp)
     catkin_add_gtest(test_${subsystem} ${test_sources}
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
@@ -184,6 +188,8 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   # The pipeline again with Tanh critics: one more .test of the same test program.
   add_rostest(test/ros/pipeline_tanh.test DEPENDENCIES rostest_pipeline)
+  # Every rostest's program runs through check_exit.py, which fails it when it dies after its tests.
+  add_test(NAME rostest_exit_checked COMMAND bash ${PROJECT_SOURCE_DIR}/test/ros/check_exit_test.sh)
   add_dependencies(tests ntk_sac_cli)
   # The settings table's copies in docs/ and config/ against the table itself.
   add_test(NAME settings_docs COMMAND ${PROJECT_SOURCE_DIR}/test/cli/settings_docs.sh
@@ -192,6 +198,13 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME cli COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_cli.sh
     $<TARGET_FILE:ntk_sac_cli>)
   set_tests_properties(cli PROPERTIES TIMEOUT 300)
+  # SIGINT while train or collect starts up: the handler comes first (strace), clean stops.
+  add_test(NAME early_sigint COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/cli/early_sigint.py
+    $<TARGET_FILE:ntk_sac_cli> ${CMAKE_CURRENT_BINARY_DIR})
+  # A full disk (a small tmpfs; root only, skipped otherwise): clean failures, previous files kept.
+  add_test(NAME full_disk COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_full_disk.sh
+    $<TARGET_FILE:ntk_sac_cli>)
+  set_tests_properties(full_disk PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # A small study end to end: run, SIGINT and resume, plan | parallel, report.
   add_test(NAME study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_study.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
@@ -227,7 +240,7 @@ endif()
 # ---------------------------------------------------------------------------------------------
 # Install
 # ---------------------------------------------------------------------------------------------
-install(TARGETS ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
+install(TARGETS ntk_sac_support ntk_sac_nn ntk_sac_tasks ntk_sac_sac ntk_sac_pretrain ntk_sac_study ntk_sac_bag ntk_sac_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})

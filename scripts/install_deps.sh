@@ -18,6 +18,8 @@ packages=(
   libcli11-dev libyaml-cpp-dev libopenblas0-openmp
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the order of a start-up's system calls (test/cli/early_sigint.py)
+  strace
   # studies: plots (scripts/plot_study.py) and GNU parallel for `ntk_sac study plan`
   python3-matplotlib parallel
   # the Slurm test: a one-node cluster of this machine (test/cli/test_slurm.sh)

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -18,6 +19,12 @@ void add_study_commands(CLI::App& app);     // study_commands.cpp: study plan, r
 /// unknown task, an unreadable input, an unwritable output); 130 interrupted by SIGINT (Ctrl-C),
 /// after saving what there was to save.
 constexpr int kExitInterrupted = 130;
+
+/// Set by the first SIGINT (Ctrl-C) once watch_sigint() ran; a second one ends the process at
+/// once. main() calls watch_sigint() first thing for the commands that stop cleanly on Ctrl-C
+/// (train, collect, pretrain), so that a Ctrl-C while they start up is a clean stop too.
+extern std::atomic<bool> g_interrupted;
+void watch_sigint();
 
 /// Thrown by a subcommand for a user error: printed as "ntk_sac <command>: <message>", exit 2.
 struct UsageError : std::runtime_error {

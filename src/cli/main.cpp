@@ -1,13 +1,31 @@
 // ntk_sac: the ROS-free command-line front end of the core library (batch experiments).
+#include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 
 #include "commands.h"
 
 namespace ntk_sac::cli {
+
+std::atomic<bool> g_interrupted{false};
+
+namespace {
+extern "C" void on_sigint(int) {
+  g_interrupted = true;
+  signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
+}  // namespace
+
+void watch_sigint() {
+  struct sigaction action {};
+  action.sa_handler = on_sigint;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+}
 
 void require_writable_output(const std::string& command, const std::string& option,
                              const std::string& path) {
@@ -28,6 +46,9 @@ void require_writable_output(const std::string& command, const std::string& opti
 }  // namespace ntk_sac::cli
 
 int main(int argc, char** argv) {
+  if (argc > 1)
+    for (const char* command : {"train", "collect", "pretrain"})
+      if (std::strcmp(argv[1], command) == 0) ntk_sac::cli::watch_sigint();
   CLI::App app{"ntk_sac: NTK-conditioning critic pretraining and SAC on MuJoCo control tasks"};
   app.require_subcommand(1);
   ntk_sac::cli::add_bench_commands(app);

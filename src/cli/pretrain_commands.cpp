@@ -1,7 +1,6 @@
 // `ntk_sac collect`, `ntk_sac pretrain`, `ntk_sac ntk`: experience bags, Algorithm 1 and the
 // value-NTK toolkit from the command line (the pretrain library does the work).
 #include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -16,27 +15,6 @@
 
 namespace ntk_sac::cli {
 namespace {
-
-std::atomic<bool> g_interrupted{false};
-void set_interrupted(int) { g_interrupted = true; }
-
-// SIGINT sets g_interrupted while this is in scope (a long job's Ctrl-C: stop, save, exit 130).
-class SigintFlag {
- public:
-  SigintFlag() {
-    g_interrupted = false;
-    struct sigaction action {};
-    action.sa_handler = set_interrupted;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &previous_);
-  }
-  ~SigintFlag() { sigaction(SIGINT, &previous_, nullptr); }
-  SigintFlag(const SigintFlag&) = delete;
-  SigintFlag& operator=(const SigintFlag&) = delete;
-
- private:
-  struct sigaction previous_ {};
-};
 
 pretrain::Experience load_bags(const std::vector<std::string>& bags, const std::string& topic,
                                std::int64_t cap, const std::string& task) {
@@ -103,22 +81,19 @@ void add_collect(CLI::App& app) {
       throw UsageError(e.what());
     }
     std::uint32_t last_episode = 0;
-    std::int64_t n = 0;
-    {
-      const SigintFlag sigint;
-      // A write error (BagError) ends the command with status 1 and a message.
-      n = pretrain::collect_random(
-          a->o,
-          [&](const pretrain::Transition& t) {
-            writer->write(t);
-            if (t.episode != last_episode && (t.episode % 10 == 0)) {
-              std::fprintf(stderr, "collect: episode %u/%d, %lld transitions\n", t.episode,
-                           a->o.episodes, static_cast<long long>(writer->count()));
-            }
-            last_episode = t.episode;
-          },
-          &g_interrupted);
-    }
+    // A Ctrl-C (g_interrupted, watched since main() began) stops after the episode; a write
+    // error (BagError) ends the command with status 1 and a message.
+    const std::int64_t n = pretrain::collect_random(
+        a->o,
+        [&](const pretrain::Transition& t) {
+          writer->write(t);
+          if (t.episode != last_episode && (t.episode % 10 == 0)) {
+            std::fprintf(stderr, "collect: episode %u/%d, %lld transitions\n", t.episode,
+                         a->o.episodes, static_cast<long long>(writer->count()));
+          }
+          last_episode = t.episode;
+        },
+        &g_interrupted);
     writer->close();
     if (g_interrupted) {
       std::printf("collect: interrupted: %lld transitions of %s (whole episodes) -> %s\n",
@@ -262,7 +237,6 @@ void add_pretrain(CLI::App& app) {
     print_pretrain_plan(e, a->c, preset);
     pretrain::PretrainResult r;
     try {
-      const SigintFlag sigint;
       r = pretrain::pretrain(e, a->c, print_epoch, &g_interrupted);
     } catch (const std::invalid_argument& err) {
       throw UsageError(std::string("pretrain: ") + err.what());

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -229,8 +230,13 @@ std::int64_t steps_done(const study::Run& run, const std::string& dir) {
   std::string line, last;
   while (std::getline(in, line))
     if (!line.empty()) last = line;
-  if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;
-  return std::min<std::int64_t>(std::stoll(last), run.config.steps);
+  if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;  // header
+  std::int64_t step = 0;
+  const auto [end, error] = std::from_chars(last.data(), last.data() + last.size(), step);
+  if (error != std::errc() || (end != last.data() + last.size() && *end != ','))
+    throw std::runtime_error((rdir / "train" / "train.csv").string() + ": the last row ('" +
+                             last.substr(0, 80) + "') does not start with a step count");
+  return std::min<std::int64_t>(step, run.config.steps);
 }
 
 std::string duration(double seconds) {

@@ -1,7 +1,5 @@
 // `ntk_sac train`: the SAC training loop (sac/training_loop.h) on an in-process task, resumable
 // and SIGINT-safe; `ntk_sac settings`: the table its options come from.
-#include <signal.h>
-
 #include <atomic>
 #include <cstdio>
 #include <iostream>
@@ -18,13 +16,6 @@
 
 namespace ntk_sac::cli {
 namespace {
-
-std::atomic<bool> g_stop{false};
-
-extern "C" void on_sigint(int) {
-  g_stop = true;
-  signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
-}
 
 // Every setting of the table is an option (--name-with-dashes, and its alias); values are kept
 // as text and applied only if given, so that a resumed run keeps the settings of its directory.
@@ -97,7 +88,7 @@ int run_train(const TrainOptions& o) {
                 loop->checkpoint_path().c_str());
   std::fflush(stdout);
 
-  const bool completed = run_in_process(*loop, *task, [] { return g_stop.load(); });
+  const bool completed = run_in_process(*loop, *task, [] { return g_interrupted.load(); });
   if (!completed) {
     std::printf(
         "interrupted at step %lld: checkpoint saved to %s; run the same command to resume\n",
@@ -118,21 +109,9 @@ void add_train_commands(CLI::App& app) {
   auto options = std::make_shared<TrainOptions>();
   add_options(cmd, *options);
   cmd->callback([options] {
-    // The handler first: a Ctrl-C while the task loads still ends in a clean stop.
-    g_stop = false;
-    struct sigaction action {};
-    action.sa_handler = on_sigint;
-    sigemptyset(&action.sa_mask);
-    struct sigaction previous {};
-    sigaction(SIGINT, &action, &previous);
-    int code = 0;
-    try {
-      code = run_train(*options);
-    } catch (...) {
-      sigaction(SIGINT, &previous, nullptr);
-      throw;
-    }
-    sigaction(SIGINT, &previous, nullptr);
+    // SIGINT is watched from the start of main() (commands.h): a Ctrl-C while the task loads
+    // still ends in a clean stop.
+    const int code = run_train(*options);
     if (code != 0) throw CLI::RuntimeError(code);
   });
 

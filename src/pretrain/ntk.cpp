@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "ntk_sac/nn/layer.h"
+#include "ntk_sac/support/atomic_file.h"
 
 namespace ntk_sac::pretrain {
 namespace {
@@ -174,12 +175,14 @@ NtkMetrics ntk_metrics(const nn::MatrixD& k, double gamma, double delta) {
 }
 
 void write_kernel_csv(const std::string& path, const nn::MatrixD& k) {
-  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "w"), &std::fclose);
-  if (!f) throw std::runtime_error("cannot write " + path);
+  std::string text;
+  char cell[32];
   for (Eigen::Index i = 0; i < k.rows(); ++i)
-    for (Eigen::Index j = 0; j < k.cols(); ++j)
-      std::fprintf(f.get(), "%.9g%c", k(i, j), j + 1 == k.cols() ? '\n' : ',');
-  if (std::ferror(f.get())) throw std::runtime_error("error writing " + path);
+    for (Eigen::Index j = 0; j < k.cols(); ++j) {
+      std::snprintf(cell, sizeof cell, "%.9g%c", k(i, j), j + 1 == k.cols() ? '\n' : ',');
+      text += cell;
+    }
+  support::write_file_atomically(path, text);
 }
 
 void viridis(double t, unsigned char rgb[3]) {

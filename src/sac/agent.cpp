@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ntk_sac/sac/metadata.h"
+
 namespace ntk_sac::sac {
 namespace {
 
@@ -55,7 +57,7 @@ void read_adam(const nn::SafeTensors& st, const std::string& name, nn::Adam<floa
   const auto n = std::int64_t(opt.first_moment().size());
   st.read(name + ".exp_avg", {n}, opt.first_moment().data());
   st.read(name + ".exp_avg_sq", {n}, opt.second_moment().data());
-  opt.set_steps(std::stoll(st.meta(name + ".step")));
+  opt.set_steps(metadata_integer(st, name + ".step", 0, std::int64_t(1) << 53));
 }
 
 }  // namespace
@@ -287,9 +289,16 @@ void SacAgent::load(const nn::SafeTensors& st, bool with_replay) {
   read_adam(st, "critic_optimizer", critic_opt_);
   read_adam(st, "actor_optimizer", actor_opt_);
   read_adam(st, "log_alpha_optimizer", alpha_opt_);
-  set_rng_state(policy_rng_, st.meta("rng.policy"));
-  set_rng_state(replay_rng_, st.meta("rng.replay"));
-  set_rng_state(explore_rng_, st.meta("rng.explore"));
+  for (auto [key, rng] :
+       {std::pair{"rng.policy", &policy_rng_}, std::pair{"rng.replay", &replay_rng_},
+        std::pair{"rng.explore", &explore_rng_}}) {
+    try {
+      set_rng_state(*rng, st.meta(key));
+    } catch (const std::runtime_error&) {
+      throw nn::CheckpointError(st.source + ": metadata '" + key +
+                                "' is not a random-generator state");
+    }
+  }
   if (with_replay) replay_.load(st, "replay.");
 }
 

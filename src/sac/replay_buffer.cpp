@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "ntk_sac/sac/metadata.h"
+
 namespace ntk_sac::sac {
 
 void Batch::resize(int batch, int obs_dim, int action_dim) {
@@ -128,11 +130,8 @@ void ReplayBuffer::save(nn::SafeTensors& st, const std::string& prefix) const {
 }
 
 void ReplayBuffer::load(const nn::SafeTensors& st, const std::string& prefix) {
-  const std::int64_t n = std::stoll(st.meta(prefix + "entries"));
-  if (std::stoll(st.meta(prefix + "capacity")) != capacity_ || n > entries_)
-    throw nn::CheckpointError(st.source + ": replay buffer capacity " +
-                              st.meta(prefix + "capacity") + " differs from this run's " +
-                              std::to_string(capacity_));
+  metadata_integer(st, prefix + "capacity", capacity_, capacity_);  // this run's
+  const std::int64_t n = metadata_integer(st, prefix + "entries", 0, entries_);
   const auto count = std::size_t(n);
   std::vector<float> reward(count), not_done(count), starts(count);
   st.read(prefix + "obs", {n, obs_dim_}, obs_.get());

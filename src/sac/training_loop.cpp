@@ -1,5 +1,8 @@
 #include "ntk_sac/sac/training_loop.h"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -10,6 +13,7 @@
 
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/settings.h"
+#include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::sac {
@@ -35,8 +39,8 @@ std::string hex(double v) {
 double unhex(const std::string& key, const std::string& s) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0')
-    throw std::runtime_error("checkpoint: " + key + " is not a number");
+  if (s.empty() || *end != '\0' || !std::isfinite(v))
+    throw nn::CheckpointError(key + " = '" + s + "' is not a finite number");
   return v;
 }
 std::int64_t integer(const std::string& key, const std::string& s, std::int64_t lo,
@@ -44,8 +48,8 @@ std::int64_t integer(const std::string& key, const std::string& s, std::int64_t 
   std::int64_t v = 0;
   std::istringstream in(s);
   if (!(in >> v) || !in.eof() || v < lo || v > hi)
-    throw std::runtime_error("checkpoint: " + key + " = '" + s + "' is not an integer in [" +
-                             std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    throw nn::CheckpointError(key + " = '" + s + "' is not an integer in [" + std::to_string(lo) +
+                              ", " + std::to_string(hi) + "]");
   return v;
 }
 
@@ -58,34 +62,72 @@ std::string read_file(const fs::path& path) {
 
 // Whole files are written next to their place and renamed: a reader never sees half a file.
 void write_file(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-  }
-  fs::rename(tmp, path);
+  support::write_file_atomically(path.string(), text);
 }
 
-// Keeps the header and the first `rows` rows: rows written after the checkpoint of an
-// interrupted run are redone by the resumed one.
-void keep_rows(const fs::path& path, std::int64_t rows, const std::string& header) {
+// The checkpoint and the two network files it comes with are staged under these names, then
+// renamed together: a failed save leaves all three as they were.
+constexpr const char* kStaged = ".next";
+const char* const kCheckpointFiles[] = {"critic.safetensors", "actor.safetensors",
+                                        "checkpoint.safetensors"};
+
+// A row the run wrote: as many numbers as the header has columns, the first a count that never
+// decreases, the step (column `step_column`) at most the checkpoint's.
+std::string row_problem(const std::string& line, std::size_t columns, std::size_t step_column,
+                        std::int64_t max_step, std::int64_t& first) {
+  std::vector<double> values;
+  const char* p = line.c_str();
+  while (true) {
+    char* end = nullptr;
+    values.push_back(std::strtod(p, &end));
+    if (end == p || (*end != ',' && *end != '\0')) return "is not numbers";
+    if (*end == '\0') break;
+    p = end + 1;
+  }
+  if (values.size() != columns)
+    return "has " + std::to_string(values.size()) + " columns, the header " +
+           std::to_string(columns);
+  for (std::size_t c : {std::size_t(0), step_column})
+    if (!(values[c] >= 0 && values[c] <= double(std::int64_t(1) << 53) &&
+          values[c] == std::floor(values[c])))
+      return "has a count that is not a whole number >= 0";
+  if (values[0] < double(first)) return "counts backwards";
+  first = std::int64_t(values[0]);
+  if (values[step_column] > double(max_step))
+    return "is at step " + std::to_string(std::int64_t(values[step_column])) +
+           ", after the checkpoint's " + std::to_string(max_step);
+  return {};
+}
+
+// Keeps the header and the first `rows` rows, each checked: rows written after the checkpoint of
+// an interrupted run are redone by the resumed one; a missing, cut or edited file stops the
+// resume (it would continue a different history).
+void keep_rows(const fs::path& path, std::int64_t rows, const std::string& header,
+               std::size_t step_column, std::int64_t max_step) {
+  const std::string where = "run directory: " + path.string();
+  const std::string advice = "; the run cannot be resumed from it (use another out)";
   std::ifstream in(path);
-  if (!in) throw std::runtime_error("run directory: " + path.string() + " is missing");
+  if (!in) throw std::invalid_argument(where + " is missing" + advice);
   std::string line, kept;
   if (!std::getline(in, line) || line != header)
-    throw std::runtime_error("run directory: " + path.string() + " does not start with '" + header +
-                             "'");
+    throw std::invalid_argument(where + " does not start with '" + header + "'" + advice);
   kept = header + "\n";
-  std::int64_t n = 0;
+  const std::size_t columns = std::size_t(std::count(header.begin(), header.end(), ',')) + 1;
+  std::int64_t n = 0, first = 0;
   while (n < rows && std::getline(in, line)) {
-    kept += line + "\n";
     ++n;
+    if (in.eof())  // the last line has no newline: cut while written
+      throw std::invalid_argument(where + " row " + std::to_string(n) + " ('" + line +
+                                  "') is cut short" + advice);
+    const std::string problem = row_problem(line, columns, step_column, max_step, first);
+    if (!problem.empty())
+      throw std::invalid_argument(where + " row " + std::to_string(n) + " ('" + line.substr(0, 80) +
+                                  "') " + problem + advice);
+    kept += line + "\n";
   }
   if (n < rows)
-    throw std::runtime_error("run directory: " + path.string() + " has " + std::to_string(n) +
-                             " rows, its checkpoint counts " + std::to_string(rows));
+    throw std::invalid_argument(where + " has " + std::to_string(n) +
+                                " rows, its checkpoint counts " + std::to_string(rows) + advice);
   in.close();
   write_file(path, kept);
 }
@@ -101,10 +143,13 @@ std::string differences(const TrainConfig& saved, const TrainConfig& given) {
   return out;
 }
 
-void append_row(std::ofstream& csv, const char* row) {
+void append_row(std::ofstream& csv, const char* row, const std::string& out, const char* name) {
   if (!csv.is_open()) return;
+  errno = 0;
   csv << row << "\n" << std::flush;
-  if (!csv) throw std::runtime_error("cannot append to a CSV file of the run directory");
+  if (!csv)
+    throw support::WriteError("cannot append to " + (fs::path(out) / name).string() + ": " +
+                              (errno ? std::strerror(errno) : "write failed"));
 }
 
 std::string format_row(std::initializer_list<double> values, const char* format = "%.6g") {
@@ -202,15 +247,15 @@ void TrainingLoop::check_run_directory(bool has_checkpoint) {
   if (ec || !fs::is_directory(out))
     throw std::invalid_argument("out: cannot create directory '" + config_.out +
                                 "': " + (ec ? ec.message() : "not a directory"));
-  const fs::path probe = out / ".write_test";
-  {
-    std::ofstream f(probe);
-    f << "x";
-    f.close();
-    const bool ok = bool(f);
-    fs::remove(probe, ec);
-    if (!ok) throw std::invalid_argument("out: directory '" + config_.out + "' is not writable");
-  }
+  if (::access(out.c_str(), W_OK | X_OK) != 0)
+    throw std::invalid_argument("out: directory '" + config_.out + "' is not writable");
+  // What a SIGKILL or power loss during a write left: temporaries, a checkpoint never committed.
+  for (const std::string& path : support::remove_stale_temporaries(config_.out))
+    if (progress_) *progress_ << "removed " << path << " (a write cut short)\n";
+  for (const char* name : kCheckpointFiles)
+    if (fs::remove(out / (std::string(name) + kStaged), ec) && progress_)
+      *progress_ << "removed " << (out / (std::string(name) + kStaged)).string()
+                 << " (a checkpoint never completed)\n";
 }
 
 void TrainingLoop::start_fresh() {
@@ -256,30 +301,43 @@ void TrainingLoop::resume() {
                                 " holds no replay buffer (checkpoint_replay false): the run "
                                 "cannot be resumed exactly; use another out");
   agent_->load(st);
-  constexpr std::int64_t kMax = std::int64_t(1) << 53;
+  // The loop's counters, each within what a run of these settings can reach: a damaged or edited
+  // checkpoint is refused instead of resuming into nonsense (e.g. "done" at step 10^11).
+  TrainConfig saved;
+  try {
+    saved = train_config_from_yaml(st.meta("config"));
+  } catch (const std::exception& e) {
+    throw nn::CheckpointError(checkpoint_path() +
+                              ": metadata 'config' is not the run's settings (" + e.what() + ")");
+  }
   auto get = [&](const char* key, std::int64_t lo, std::int64_t hi) {
-    return integer(key, st.meta(std::string("loop.") + key), lo, hi);
+    return integer(checkpoint_path() + ": loop." + key, st.meta(std::string("loop.") + key), lo,
+                   hi);
   };
-  step_ = get("step", 0, kMax);
+  step_ = get("step", 0, saved.steps);
   updates_ = get("updates", 0, step_);
-  episode_ = get("episode", 0, kMax);
-  train_episodes_ = get("train_episodes", 0, episode_ + 1);
+  // Every training episode takes a step; each is followed by at most one evaluation round.
+  episode_ = get("episode", 0, (step_ + 1) * (config_.eval_episodes + 1));
+  train_episodes_ = get("train_episodes", 0, episode_);
   in_episode_ = get("in_episode", 0, 1) == 1;
   eval_episode_ = get("eval_episode", 0, 1) == 1;
   done_ = get("done", 0, 1) == 1;
-  next_eval_ = get("next_eval", 0, kMax);
-  next_checkpoint_ = get("next_checkpoint", 0, kMax);
+  next_eval_ = get("next_eval", 0, step_ + config_.eval_every);
+  next_checkpoint_ = get("next_checkpoint", 0, step_ + config_.checkpoint_every);
   eval_left_ = int(get("eval_left", 0, config_.eval_episodes));
   eval_step_ = get("eval_step", 0, step_);
   last_eval_step_ = get("last_eval_step", -1, step_);
-  rows_eval_ = get("rows_eval", 0, kMax);
-  rows_train_ = get("rows_train", 0, kMax);
-  rows_episodes_ = get("rows_episodes", 0, kMax);
-  stat_count_ = get("stat_count", 0, kMax);
-  actor_stat_count_ = get("actor_stat_count", 0, kMax);
-  episode_return_ = unhex("episode_return", st.meta("loop.episode_return"));
-  last_train_return_ = unhex("last_train_return", st.meta("loop.last_train_return"));
-  wall_before_ = unhex("wall_s", st.meta("loop.wall_s"));
+  rows_episodes_ = get("rows_episodes", episode_, episode_);  // one row per finished episode
+  rows_eval_ = get("rows_eval", 0, rows_episodes_);
+  rows_train_ = get("rows_train", 0, step_ + 1);
+  stat_count_ = get("stat_count", 0, updates_);
+  actor_stat_count_ = get("actor_stat_count", 0, stat_count_);
+  auto number = [&](const char* key) {
+    return unhex(checkpoint_path() + ": loop." + key, st.meta(std::string("loop.") + key));
+  };
+  episode_return_ = number("episode_return");
+  last_train_return_ = number("last_train_return");
+  wall_before_ = std::max(0.0, number("wall_s"));
   st.read("loop.stat_sums", {6}, stat_sums_);
   const std::int64_t done_evals = get("eval_returns", 0, config_.eval_episodes);
   eval_returns_.resize(std::size_t(done_evals));
@@ -299,9 +357,9 @@ void TrainingLoop::resume() {
     in_episode_ = false;
   }
   const fs::path out(config_.out);
-  keep_rows(out / "eval.csv", rows_eval_, eval_header(config_.eval_episodes));
-  keep_rows(out / "train.csv", rows_train_, kTrainHeader);
-  keep_rows(out / "episodes.csv", rows_episodes_, kEpisodesHeader);
+  keep_rows(out / "eval.csv", rows_eval_, eval_header(config_.eval_episodes), 0, step_);
+  keep_rows(out / "train.csv", rows_train_, kTrainHeader, 0, step_);
+  keep_rows(out / "episodes.csv", rows_episodes_, kEpisodesHeader, 1, step_);
   TrainConfig used = config_;
   used.threads = config_.resolved_threads();
   write_file(out / "config.yaml", to_yaml(used));
@@ -408,7 +466,7 @@ TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
                 static_cast<long long>(record.episode), static_cast<long long>(record.step),
                 record.episode_return, static_cast<long long>(record.length), record.eval ? 1 : 0,
                 record.wall_s);
-  append_row(episodes_csv_, row);
+  append_row(episodes_csv_, row, config_.out, "episodes.csv");
   ++rows_episodes_;
   if (on_episode) on_episode(record);
 
@@ -418,7 +476,7 @@ TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
       EvalRecord eval{eval_step_, eval_returns_};
       std::string line = std::to_string(eval_step_) + "," + format_row({eval.mean()}, "%.4f");
       for (double r : eval_returns_) line += "," + format_row({r}, "%.4f");
-      append_row(eval_csv_, line.c_str());
+      append_row(eval_csv_, line.c_str(), config_.out, "eval.csv");
       ++rows_eval_;
       last_eval_step_ = eval_step_;
       last_eval_ = eval;
@@ -476,7 +534,7 @@ void TrainingLoop::write_train_row() {
   std::snprintf(buf, sizeof buf, "%lld,%lld,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g",
                 static_cast<long long>(r.step), static_cast<long long>(r.episodes), r.last_return,
                 r.critic_loss, r.mean_q, r.actor_loss, r.alpha_loss, r.alpha, r.entropy);
-  append_row(train_csv_, buf);
+  append_row(train_csv_, buf, config_.out, "train.csv");
   ++rows_train_;
   for (double& s : stat_sums_) s = 0;
   stat_count_ = actor_stat_count_ = 0;
@@ -535,15 +593,26 @@ std::string TrainingLoop::save_checkpoint() {
     st.add("loop.last_obs", {shape_.obs_dim},
            replaying() ? replay_last_obs_.data() : last_obs_.data());
   }
-  nn::save_safetensors(checkpoint_path(), st);
-
   const std::map<std::string, std::string> extra{{"task", config_.task},
                                                  {"step", std::to_string(step_)}};
-  save_critic((fs::path(config_.out) / "critic.safetensors").string(), agent_->critic(), extra);
   nn::SafeTensors actor;
   actor.metadata = extra;
   agent_->actor().add_to(actor);
-  nn::save_safetensors((fs::path(config_.out) / "actor.safetensors").string(), actor);
+
+  // All three staged, then renamed (the checkpoint last): a failed write (a full disk) leaves the
+  // previous three as they were, never a critic older or newer than its checkpoint.
+  const fs::path out(config_.out);
+  auto staged = [&](const char* name) { return (out / (std::string(name) + kStaged)).string(); };
+  try {
+    save_critic(staged("critic.safetensors"), agent_->critic(), extra);
+    nn::save_safetensors(staged("actor.safetensors"), actor);
+    nn::save_safetensors(staged("checkpoint.safetensors"), st);
+  } catch (...) {
+    std::error_code ec;
+    for (const char* name : kCheckpointFiles) fs::remove(staged(name), ec);
+    throw;
+  }
+  for (const char* name : kCheckpointFiles) fs::rename(staged(name), out / name);
   return checkpoint_path();
 }
 

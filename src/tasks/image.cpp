@@ -5,6 +5,10 @@
 #include <png.h>
 
 #include <stdexcept>
+#include <string_view>
+#include <vector>
+
+#include "ntk_sac/support/atomic_file.h"
 
 namespace ntk_sac::tasks {
 
@@ -18,9 +22,19 @@ void write_png(const std::string& path, const Image& image) {
   png.width = static_cast<png_uint_32>(image.width);
   png.height = static_cast<png_uint_32>(image.height);
   png.format = PNG_FORMAT_RGB;
-  if (!png_image_write_to_file(&png, path.c_str(), 0, image.rgb.data(), 0, nullptr)) {
-    throw std::runtime_error("write_png " + path + ": " + png.message);
+  // Encoded in memory first (a first call sizes it), then written atomically.
+  png_alloc_size_t size = 0;
+  std::vector<unsigned char> bytes;
+  if (png_image_write_to_memory(&png, nullptr, &size, 0, image.rgb.data(), 0, nullptr)) {
+    bytes.resize(size);
+    if (png_image_write_to_memory(&png, bytes.data(), &size, 0, image.rgb.data(), 0, nullptr))
+      bytes.resize(size);
+    else
+      bytes.clear();
   }
+  if (bytes.empty()) throw std::runtime_error("write_png " + path + ": " + png.message);
+  support::write_file_atomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 Image read_png(const std::string& path) {

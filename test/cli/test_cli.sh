@@ -2,7 +2,8 @@
 # ctest `cli`: the built `ntk_sac` binary as a user drives it. Exit statuses (0 done, 1 failed
 # during the work, 2 usage error, 130 interrupted), --json outputs and their keys, the preset
 # precedence (flag over preset over default), SIGINT on collect (a bag rosbag reads) and on train
-# (the same command resumes and finishes), a write failure reported, outputs checked before work.
+# (the same command resumes and finishes), a write failure reported, outputs checked before work,
+# a damaged run directory (a cut row, an absurd step count) refused on resume, named.
 # Usage: test/cli/test_cli.sh path/to/ntk_sac
 set -uo pipefail
 bin=${1:?usage: test_cli.sh path/to/ntk_sac}
@@ -151,6 +152,33 @@ if [ $status -eq 0 ] && [ -n "$stopped" ] && [ "$resumed" = "$stopped" ] && [ "$
   grep -q "^done: 30000 steps" "$tmp/train2"; then
   pass "train: the same command resumed at step $resumed and finished"
 else fail "train resume: exit $status: $(tail -5 "$tmp/train2")"; fi
+
+# ---- resuming a damaged run directory -----------------------------------------------------------
+# A cut train.csv row or an absurd step count in the checkpoint stops the resume, named (exit 2).
+damaged=$tmp/damaged
+short=("$bin" train --task cartpole_swingup --seed-steps 100 --hidden 16,16 --batch 16
+  --eval-every 100000 --eval-episodes 1 --log-every 50 --threads 1 --out "$damaged")
+"${short[@]}" --steps 300 >/dev/null 2>&1 || fail "train of the run to damage"
+cp "$damaged/train.csv" "$tmp/train.csv.good"
+head -c -3 "$tmp/train.csv.good" >"$damaged/train.csv"
+expect_status 2 "train resuming after a cut train.csv row" -- "${short[@]}" --steps 400
+grep -q "train.csv row [0-9]* .* is cut short" "$tmp/err" || fail "cut row: $(cat "$tmp/err")"
+cp "$tmp/train.csv.good" "$damaged/train.csv"
+/usr/bin/python3 - "$damaged/checkpoint.safetensors" <<'PY'
+import json, struct, sys
+path = sys.argv[1]
+data = open(path, "rb").read()
+n = struct.unpack("<Q", data[:8])[0]
+header = json.loads(data[8:8 + n])
+header["__metadata__"]["loop.step"] = "99999999999"
+text = json.dumps(header).encode()
+text += b" " * ((8 - len(text) % 8) % 8)
+open(path, "wb").write(struct.pack("<Q", len(text)) + text + data[8 + n:])
+PY
+expect_status 2 "train resuming a checkpoint at step 99999999999" -- "${short[@]}" --steps 400
+grep -q "loop.step = '99999999999' is not an integer in \[0, 300\]" "$tmp/err" ||
+  fail "absurd step: $(cat "$tmp/err")"
+if grep -q "^done" "$tmp/out"; then fail "absurd step: reported done"; fi
 
 if [ $failures -gt 0 ]; then
   echo "$failures check(s) failed" >&2

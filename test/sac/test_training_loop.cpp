@@ -3,11 +3,17 @@
 // evaluation schedule is the documented one; bad input is refused before any work; a pretrained
 // critic initialises both critics and the target.
 #include <gtest/gtest.h>
+#include <sys/mount.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
 #include "ntk_sac/tasks/task.h"
@@ -290,9 +296,145 @@ TEST(TrainingLoop, DamagedRunDirectoryIsNamed) {
   try {
     TrainingLoop loop(c, shape_of(*task, "cartpole_balance", 1));
     ADD_FAILURE() << "resumed without eval.csv";
-  } catch (const std::runtime_error& e) {
+  } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("eval.csv is missing"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
+}
+
+// The error of resuming `c`, or "" when it resumes.
+std::string resume_error(const TrainConfig& c) {
+  const auto task = tasks::make_task(c.task);
+  try {
+    TrainingLoop loop(c, shape_of(*task, c.task, 1));
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrainingLoop, ACutOrEditedRowStopsTheResume) {
+  const fs::path dir = fresh_dir("rows");
+  TrainConfig c = tiny(dir);
+  c.steps = 300;
+  ASSERT_TRUE(session(c));
+  const std::string train = read(dir / "train.csv");  // the header and rows at 100, 200, 300
+  c.steps = 400;
+  auto with_train_csv = [&](const std::string& text) {
+    std::ofstream(dir / "train.csv", std::ios::trunc) << text;
+    return resume_error(c);
+  };
+  std::string error = with_train_csv(train.substr(0, train.size() - 4));  // cut while written
+  EXPECT_NE(error.find("train.csv row 3"), std::string::npos) << error;
+  EXPECT_NE(error.find("cut short"), std::string::npos) << error;
+  const auto row2 = train.find("\n200,");
+  ASSERT_NE(row2, std::string::npos);
+  error = with_train_csv(train.substr(0, row2 + 5) + "x" + train.substr(row2 + 5));
+  EXPECT_NE(error.find("train.csv row 2"), std::string::npos) << error;
+  EXPECT_NE(error.find("is not numbers"), std::string::npos) << error;
+  error = with_train_csv(train.substr(0, row2 + 1) + "9" + train.substr(row2 + 1));
+  EXPECT_NE(error.find("at step 9200, after the checkpoint's 300"), std::string::npos) << error;
+  EXPECT_EQ(with_train_csv(train), "");
+  fs::remove_all(dir);
+}
+
+TEST(TrainingLoop, CheckpointMetadataOutOfRangeIsRefused) {
+  const fs::path dir = fresh_dir("metadata");
+  TrainConfig c = tiny(dir);
+  c.steps = 300;
+  ASSERT_TRUE(session(c));
+  const std::string path = (dir / "checkpoint.safetensors").string();
+  const nn::SafeTensors good = nn::load_safetensors(path);
+  c.steps = 400;
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+           {"loop.step", "99999999999"},
+           {"loop.episode", "-1"},
+           {"loop.rows_episodes", "7"},
+           {"loop.wall_s", "nan"},
+           {"replay.entries", "-5"},
+           {"replay.capacity", "99999999999999999999"},
+           {"critic_optimizer.step", "x"},
+           {"rng.replay", "garbage"},
+       }) {
+    nn::SafeTensors bad = good;
+    bad.metadata[key] = value;
+    nn::save_safetensors(path, bad);
+    const std::string error = resume_error(c);
+    EXPECT_NE(error.find(key), std::string::npos) << key << " = " << value << ": " << error;
+    EXPECT_NE(error.find(path), std::string::npos) << key << " = " << value << ": " << error;
+  }
+  nn::save_safetensors(path, good);
+  EXPECT_EQ(resume_error(c), "");
+  fs::remove_all(dir);
+}
+
+TEST(TrainingLoop, ResumeRemovesWhatAWriteCutShortLeft) {
+  const fs::path dir = fresh_dir("stale");
+  TrainConfig c = tiny(dir);
+  c.steps = 300;
+  ASSERT_TRUE(session(c));
+  const pid_t dead = fork();
+  if (dead == 0) _exit(0);
+  waitpid(dead, nullptr, 0);
+  const fs::path stale = dir / ("checkpoint.safetensors.tmp." + std::to_string(dead));
+  const fs::path staged = dir / "critic.safetensors.next";
+  std::ofstream(stale) << "half a checkpoint";
+  std::ofstream(staged) << "a checkpoint never completed";
+  c.steps = 400;
+  std::ostringstream progress;
+  auto task = tasks::make_task(c.task);
+  TrainingLoop loop(c, shape_of(*task, c.task, 1), &progress);
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_FALSE(fs::exists(staged));
+  EXPECT_NE(progress.str().find("removed " + stale.string()), std::string::npos) << progress.str();
+  EXPECT_TRUE(run_in_process(loop, *task));
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  fs::remove_all(dir);
+}
+
+// Free bytes of the file system holding `dir`.
+std::int64_t free_bytes(const fs::path& dir) { return std::int64_t(fs::space(dir).available); }
+
+// A checkpoint that does not fit on the disk leaves no checkpoint without its critic and actor:
+// all three are written before any is renamed into place. On a small tmpfs (root only).
+TEST(TrainingLoop, ACheckpointThatDoesNotFitLeavesNoneWithoutItsCritic) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to mount a small tmpfs";
+  const fs::path dir = fresh_dir("full_disk");
+  fs::create_directories(dir);
+  if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=16m") != 0) {
+    fs::remove_all(dir);
+    GTEST_SKIP() << "cannot mount a tmpfs on " << dir << ": " << std::strerror(errno);
+  }
+  // Sizes of the first checkpoint (at step 250) and its critic, from the same run elsewhere.
+  const fs::path reference = fresh_dir("full_disk_reference");
+  TrainConfig c = tiny(reference);
+  c.sac.hidden = {64, 64};
+  EXPECT_FALSE(session(c, [](TrainingLoop& loop) { return loop.step() == 250; }));
+  const auto checkpoint_size = std::int64_t(fs::file_size(reference / "checkpoint.safetensors"));
+  const auto critic_size = std::int64_t(fs::file_size(reference / "critic.safetensors"));
+  fs::remove_all(reference);
+  // Room for the checkpoint and half its critic when the save begins.
+  c.out = (dir / "run").string();
+  std::string error;
+  try {
+    session(c, [&](TrainingLoop& loop) {
+      if (loop.step() < 250) return false;
+      const std::int64_t fill = free_bytes(dir) - checkpoint_size - critic_size / 2;
+      std::ofstream(dir / "filler")
+          << std::string(std::size_t(std::max<std::int64_t>(0, fill)), 'x');
+      return true;
+    });
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  EXPECT_NE(error.find("checkpoint.safetensors"), std::string::npos) << error;
+  const fs::path run = dir / "run";
+  EXPECT_FALSE(fs::exists(run / "checkpoint.safetensors"));
+  EXPECT_FALSE(fs::exists(run / "critic.safetensors"));
+  for (const auto& e : fs::directory_iterator(run))
+    EXPECT_EQ(e.path().filename().string().find(".next"), std::string::npos) << e.path();
+  ::umount(dir.c_str());
   fs::remove_all(dir);
 }
 

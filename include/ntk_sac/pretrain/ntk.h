@@ -48,7 +48,8 @@ struct NtkMetrics {
 
 NtkMetrics ntk_metrics(const nn::MatrixD& k, double gamma = 0.99, double delta = 0.01);
 
-/// Writes K as CSV (n rows of n values, %.9g). Throws std::runtime_error naming the file.
+/// Writes K as CSV (n rows of n values, %.9g), atomically (support/atomic_file.h). Throws
+/// std::runtime_error naming the file.
 void write_kernel_csv(const std::string& path, const nn::MatrixD& k);
 
 /// Viridis colour of t in [0, 1] (clamped), from a polynomial fit of matplotlib's map.
