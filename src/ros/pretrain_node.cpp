@@ -76,6 +76,9 @@ PretrainNodeParams PretrainNodeParams::from_ros(const ros::NodeHandle& pnh) {
   pretrain::parse_precision(p.precision);
   require(p.probe_n >= 2, pnh, "probe_n", "must be >= 2");
   require(p.buffer_capacity >= 0, pnh, "buffer_capacity", "must be >= 0");
+  // A directory without presets would make every task silently fall back to the defaults.
+  require(p.config_dir.empty() || fs::is_directory(fs::path(p.config_dir) / "tasks"), pnh,
+          "config_dir", "is '" + p.config_dir + "', which has no tasks/ directory of presets");
   return p;
 }
 

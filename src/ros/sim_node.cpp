@@ -34,17 +34,18 @@ SimParams SimParams::from_ros(const ros::NodeHandle& pnh) {
   p.wait_for_subscribers = param(pnh, "wait_for_subscribers", p.wait_for_subscribers);
   p.resend_period = param(pnh, "resend_period", p.resend_period);
   p.max_rate = param(pnh, "max_rate", p.max_rate);
-  require(p.max_rate >= 0, pnh, "max_rate", "must be >= 0");
   require(p.seed >= 0, pnh, "seed", "must be >= 0");
   require(p.action_repeat >= 1, pnh, "action_repeat", "must be >= 1");
-  require(p.lockstep || p.realtime_factor > 0, pnh, "realtime_factor",
-          "must be > 0 when lockstep is false");
+  // Bounds keep every wall-clock period a ROS duration can hold, and images what a frame buffer
+  // can.
+  require_range(p.realtime_factor, kMinRealtimeFactor, kMaxRealtimeFactor, pnh, "realtime_factor");
   require(p.tf_every >= 1, pnh, "tf_every", "must be >= 1");
-  require(p.image_width > 0 && p.image_height > 0, pnh, "image_width",
-          "and image_height must be > 0");
+  require_range(p.image_width, 1, kMaxImageSide, pnh, "image_width");
+  require_range(p.image_height, 1, kMaxImageSide, pnh, "image_height");
   require(p.max_episodes >= 0, pnh, "max_episodes", "must be >= 0");
   require(p.wait_for_subscribers >= 0, pnh, "wait_for_subscribers", "must be >= 0");
-  require(p.resend_period > 0, pnh, "resend_period", "must be > 0");
+  require_range(p.resend_period, 1e-3, 3600, pnh, "resend_period");
+  if (p.max_rate != 0) require_range(p.max_rate, 1e-3, 1e6, pnh, "max_rate");
   require(!p.world_frame.empty(), pnh, "world_frame", "must not be empty");
   return p;
 }

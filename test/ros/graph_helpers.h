@@ -2,6 +2,7 @@
 // start and wait for node processes, and the tests' common main.
 #pragma once
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <signal.h>
@@ -12,7 +13,9 @@
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <iterator>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -71,10 +74,12 @@ class Collector {
   std::size_t publishers() const { return sub_.getNumPublishers(); }
 
  private:
-  ros::Subscriber sub_;
+  // The subscriber last, so that it is destroyed first: its destructor waits for a callback under
+  // way, which must still find the messages, the mutex and the condition variable alive.
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<M> messages_;
+  ros::Subscriber sub_;
 };
 
 /// The built programs live next to the test executables (devel/lib/ntk_sac).
@@ -82,10 +87,17 @@ inline std::filesystem::path sibling(const std::string& name) {
   return std::filesystem::read_symlink("/proc/self/exe").parent_path() / name;
 }
 
-/// Starts `args[0]` with `args` (a node: ROS remappings and _param:=value work as on a shell).
-inline pid_t spawn(const std::vector<std::string>& args) {
+/// Starts `args[0]` with `args` (a node: ROS remappings and _param:=value work as on a shell),
+/// its standard output and error into the file `output` if given.
+inline pid_t spawn(const std::vector<std::string>& args, const std::string& output = {}) {
   const pid_t pid = fork();
   if (pid == 0) {
+    if (!output.empty()) {
+      const int fd = open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd < 0) _exit(126);
+      dup2(fd, 1);
+      dup2(fd, 2);
+    }
     std::vector<char*> argv;
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
@@ -108,6 +120,26 @@ inline int wait_exit(pid_t pid, double timeout) {
     ros::WallDuration(0.05).sleep();
   }
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+/// Runs node `program` with `params` under a new name; expects it to stop at once with
+/// exit code 1 and `message` in its output (a bad parameter is named).
+inline void expect_node_refuses(const std::string& program, const std::vector<std::string>& params,
+                                const std::string& message) {
+  SCOPED_TRACE(program + " with " + (params.empty() ? "" : params.front()));
+  char dir[] = "/tmp/ntk_sac_rostest_refuses_XXXXXX";
+  ASSERT_NE(mkdtemp(dir), nullptr);
+  const std::string output = std::string(dir) + "/output.txt";
+  // A name of its own each time: private parameters stay on the master after the node.
+  static int runs = 0;
+  std::vector<std::string> args{sibling(program).string(),
+                                "__name:=refuses_" + std::to_string(++runs), "__ns:=/refuses"};
+  args.insert(args.end(), params.begin(), params.end());
+  EXPECT_EQ(wait_exit(spawn(args, output), 20.0), 1) << "not stopped at once with exit code 1";
+  std::ifstream in(output);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find(message), std::string::npos) << text;
+  std::filesystem::remove_all(dir);
 }
 
 /// Waits (wall time) until `pub` has at least `n` subscribers.

@@ -32,6 +32,8 @@ using ntk_sac::test::Collector;
 namespace {
 
 const char* const kService = "/pretrain/pretrain_critic";
+// The node's presets (test/ros/presets): cartpole_swingup's differs from the defaults in a and
+// epochs; pendulum_swingup's has a key no preset may have.
 constexpr double kPresetA = 2.5;
 constexpr int kPresetEpochs = 3;
 
@@ -79,15 +81,6 @@ class PretrainNodeTest : public ::testing::Test {
     write_bag(small_bag_, collect("cartpole_swingup", 1, 400, 1));
     write_bag(large_bag_, collect("cartpole_swingup", 2, 0, 2));
     write_bag(other_bag_, collect("pendulum_swingup", 1, 200, 3));
-    // The node's presets: cartpole_swingup's differs from the defaults in a and epochs;
-    // pendulum_swingup's has a key no preset may have.
-    std::string config_dir;
-    ASSERT_TRUE(ros::param::get("~config_dir", config_dir));
-    fs::create_directories(fs::path(config_dir) / "tasks");
-    std::ofstream(fs::path(config_dir) / "tasks" / "cartpole_swingup.yaml")
-        << "pretrain:\n  a: " << kPresetA << "\n  epochs: " << kPresetEpochs << "\n";
-    std::ofstream(fs::path(config_dir) / "tasks" / "pendulum_swingup.yaml")
-        << "pretrain:\n  lamda: 1\n";
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -283,6 +276,31 @@ TEST_F(PretrainNodeTest, ConcurrentRequestRefused) {
   ntk_sac::PretrainCritic third = small_request("third.safetensors");
   ASSERT_TRUE(ros::service::call(kService, third));
   EXPECT_TRUE(third.response.success) << third.response.message;
+}
+
+TEST_F(PretrainNodeTest, AHeatmapThroughADanglingSymlinkStaysInside) {
+  const fs::path outside = fs::path(dir_) / "escaped.png";
+  const fs::path link = fs::path(output_dir_) / "linked" / "heatmap.png";
+  fs::create_directories(link.parent_path());
+  fs::remove(link);
+  fs::create_symlink(outside, link);
+  ntk_sac::PretrainCritic srv = small_request("linked/critic.safetensors");
+  srv.request.heatmap = "linked/heatmap.png";
+  ASSERT_TRUE(ros::service::call(kService, srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  EXPECT_FALSE(fs::exists(outside)) << "written through the link, outside output_dir";
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(link)));
+}
+
+// A pretrain_node with bad parameters stops at once with a message naming the parameter.
+TEST(PretrainNodeParameters, BadOnesAreNamed) {
+  using ntk_sac::test::expect_node_refuses;
+  expect_node_refuses("pretrain_node", {"_config_dir:=/nonexistent"},
+                      "config_dir is '/nonexistent', which has no tasks/ directory of presets");
+  expect_node_refuses("pretrain_node", {"_hidden:=abc"},
+                      "hidden is 'abc': 'abc' is not an integer");
+  expect_node_refuses("pretrain_node", {"_hidden:=[64,99999999999]"},
+                      "'99999999999' is not an integer");
 }
 
 TEST_F(PretrainNodeTest, BadRequestsRefusedBeforeWork) {

@@ -311,6 +311,18 @@ TEST(SimNodeModes, MaxRateCapsLockstepSteps) {
   EXPECT_LT(rate, 60.0) << rate;
 }
 
+// Values a ROS duration or a frame buffer cannot hold are refused at start, named.
+TEST(SimNodeParameters, OutOfRangeOnesAreNamed) {
+  using ntk_sac::test::expect_node_refuses;
+  expect_node_refuses("sim_node", {"_lockstep:=false", "_realtime_factor:=1e300"},
+                      "realtime_factor is 1e+300: must be in [0.001, 1000]");
+  expect_node_refuses("sim_node", {"_lockstep:=false", "_realtime_factor:=1e-300"},
+                      "realtime_factor is 1e-300: must be in [0.001, 1000]");
+  expect_node_refuses("sim_node", {"_image_width:=20000"}, "image_width is 20000");
+  expect_node_refuses("sim_node", {"_max_rate:=1e-300"}, "max_rate is 1e-300");
+  expect_node_refuses("sim_node", {"_resend_period:=1e300"}, "resend_period is 1e+300");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {

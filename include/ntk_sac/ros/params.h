@@ -4,6 +4,7 @@
 
 #include <ros/ros.h>
 
+#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <stdexcept>
@@ -64,13 +65,29 @@ inline std::vector<int> int_list_param(const ros::NodeHandle& pnh, const std::st
   std::string token;
   for (char c : text + ",") {
     if (c == ',') {
-      if (!token.empty()) value.push_back(std::stoi(token));
+      if (token.empty()) continue;
+      int v = 0;
+      const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), v);
+      if (error != std::errc() || end != token.data() + token.size())
+        throw std::invalid_argument("parameter " + pnh.resolveName(name) + " is '" + text + "': '" +
+                                    token + "' is not an integer");
+      value.push_back(v);
       token.clear();
     } else if (c != '[' && c != ']' && c != ' ') {
       token += c;
     }
   }
   return value;
+}
+
+/// Throws std::invalid_argument "parameter <name> is <value>: must be in [lo, hi]" unless it is
+/// (a value that would overflow a ROS duration, a buffer or a render target).
+inline void require_range(double value, double lo, double hi, const ros::NodeHandle& pnh,
+                          const std::string& name) {
+  if (value >= lo && value <= hi) return;
+  char text[96];
+  std::snprintf(text, sizeof text, " is %g: must be in [%g, %g]", value, lo, hi);
+  throw std::invalid_argument("parameter " + pnh.resolveName(name) + text);
 }
 
 /// Throws std::invalid_argument "parameter <name> <what>" unless `ok`.

@@ -29,6 +29,10 @@
 namespace ntk_sac::ros_nodes {
 
 /// Parameters of sim_node (private `~` parameters; config/sim.yaml documents each).
+/// Limits of SimParams (config/sim.yaml documents them).
+constexpr double kMinRealtimeFactor = 1e-3, kMaxRealtimeFactor = 1e3;
+constexpr int kMaxImageSide = 4096;
+
 struct SimParams {
   std::string task = "cartpole_swingup";
   int seed = 0;
