@@ -3,7 +3,8 @@
 # `study run --jobs 2` interrupted by SIGINT and run again finishes; `study plan | parallel -j2`
 # into a second directory gives byte-identical curves (so resume and the external engine both
 # make the same runs); paired runs start from one critic; `study report` writes tables that
-# parse and plots that are not blank; bad study files and a foreign directory are refused.
+# parse and plots that are not blank; bad study files and a foreign directory are refused; a
+# damaged train.csv is named.
 # Usage: test/cli/test_study.sh path/to/ntk_sac REPOSITORY
 set -uo pipefail
 bin=${1:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
@@ -102,6 +103,15 @@ sed 's/steps: 2500/steps: 3000/' "$study" >"$tmp/other.yaml"
 status=$?
 if [ $status -eq 2 ] && grep -q "holds runs of another study" "$tmp/out"; then
   pass "a directory of another study refused"; else fail "foreign directory: exit $status"; cat "$tmp/out" >&2; fi
+
+# 6. A damaged train.csv of an unfinished run is named when the progress is counted.
+damaged=$tmp/a/cartpole_balance/random_init/seed1
+rm "$damaged/done"
+echo "99999999999999999999,1,2" >>"$damaged/train/train.csv"
+"$bin" study run "$study" --dir "$tmp/a" >"$tmp/out" 2>&1
+status=$?
+if [ $status -eq 1 ] && grep -q "seed1/train/train.csv: the last row ('99999999999999999999,1,2') does not start with a step count" "$tmp/out"; then
+  pass "a damaged train.csv is named"; else fail "damaged train.csv: exit $status"; cat "$tmp/out" >&2; fi
 
 if [ $failures -eq 0 ]; then echo "study: all passed"; else echo "study: $failures failed" >&2; fi
 exit $((failures > 0))
