@@ -16,6 +16,15 @@ endif()
 if(NTK_SAC_NATIVE)
   add_compile_options(-march=native)
 endif()
+option(NTK_SAC_SANITIZE
+  "AddressSanitizer and UndefinedBehaviorSanitizer on everything (scripts/build.sh --sanitize)" OFF)
+if(NTK_SAC_SANITIZE)
+  # Any UB report fails the program. Instrumented, GCC 12 also reports false "is used
+  # uninitialized" inside its AVX-512 intrinsics (through Eigen): not our code, not an error.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -Wno-uninitialized)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(catkin REQUIRED COMPONENTS
   geometry_msgs message_generation rosbag rosgraph_msgs roscpp sensor_msgs std_msgs std_srvs

@@ -1,9 +1,17 @@
 #!/usr/bin/env bash
 # Builds ntk_sac in Release in a catkin workspace at build/ws (or $NTK_SAC_WS), tests included.
-# Usage: scripts/build.sh [make targets...]   (default: all; e.g. scripts/build.sh tests benchmarks)
+# Usage: scripts/build.sh [--sanitize] [make targets...]   (default: all; e.g. scripts/build.sh tests
+# benchmarks). --sanitize: with AddressSanitizer and UndefinedBehaviorSanitizer (RelWithDebInfo) in
+# a workspace of its own, build/ws_asan (or $NTK_SAC_WS with _asan appended).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 ws=${NTK_SAC_WS:-$repo/build/ws}
+build_type=(-DCMAKE_BUILD_TYPE=Release)
+if [ "${1:-}" = --sanitize ]; then
+  shift
+  ws=${ws}_asan
+  build_type=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DNTK_SAC_SANITIZE=ON)
+fi
 # Debian's catkin needs Debian's python3 first on PATH (see docs/ros_on_debian.md).
 export PATH=/usr/bin:$PATH
 mkdir -p "$ws/src"
@@ -25,7 +33,7 @@ jobs=${NTK_SAC_JOBS:-$(nproc)}
 if [ ! -f build/Makefile ]; then
   mkdir -p build
   (cd build && cmake ../src -DCATKIN_DEVEL_PREFIX="$ws/devel" -DCMAKE_INSTALL_PREFIX="$ws/install" \
-    -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+    "${build_type[@]}" -DPYTHON_EXECUTABLE=/usr/bin/python3 \
     -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null)
 fi
 targets=("$@"); [ ${#targets[@]} -gt 0 ] || targets=(all)

@@ -2,12 +2,37 @@
 # Runs the whole test suite: checks the formatting (clang-format), builds everything (Release)
 # with the tests, checks the package with catkin_lint, then runs every gtest and rostest through
 # ctest. Exits non-zero on any failure; the last line is ctest's summary. Needs the packages of scripts/install_deps.sh.
+# Usage: scripts/test.sh [--sanitize [--gtests]]
+#   --sanitize  the tests built with AddressSanitizer and UndefinedBehaviorSanitizer
+#               (scripts/build.sh --sanitize; build/ws_asan), without the format and lint checks:
+#               any sanitizer report fails its test (leaks included)
+#   --gtests    with --sanitize: only the unit gtests (what CI runs under the sanitizers, for time)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 ws=${NTK_SAC_WS:-$repo/build/ws}
 export PATH=/usr/bin:$PATH
 # rostest's master must be reachable by name, and logs stay out of ~/.ros (docs/ros_on_debian.md).
-export ROS_HOSTNAME=localhost ROS_MASTER_URI=http://localhost:11311
+export ROS_HOSTNAME=localhost ROS_MASTER_URI=${ROS_MASTER_URI:-http://localhost:11311}
+
+if [ "${1:-}" = --sanitize ]; then
+  gtests=(test_support test_nn test_tasks test_sac test_pretrain test_study test_bag)
+  targets=(all tests)
+  ctest_args=()
+  if [ "${2:-}" = --gtests ]; then
+    targets=("${gtests[@]}")
+    ctest_args=(-R "^_ctest_ntk_sac_gtest_($(IFS='|'; echo "${gtests[*]}"))\$")
+  fi
+  export ROS_HOME=${ROS_HOME:-${ws}_asan/ros_home} ROS_LOG_DIR=${ROS_LOG_DIR:-${ws}_asan/ros_home/log}
+  export ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  export LSAN_OPTIONS=suppressions=$repo/test/sanitizer/lsan.supp:print_suppressions=0
+  echo "== build (AddressSanitizer, UndefinedBehaviorSanitizer)"
+  "$repo/scripts/build.sh" --sanitize "${targets[@]}"
+  echo "== tests (AddressSanitizer, UndefinedBehaviorSanitizer)"
+  cd "${ws}_asan/build"
+  ctest --output-on-failure --timeout 1800 "${ctest_args[@]}"
+  exit
+fi
 export ROS_HOME=${ROS_HOME:-$ws/ros_home} ROS_LOG_DIR=${ROS_LOG_DIR:-$ws/ros_home/log}
 
 echo "== clang-format"

@@ -2,7 +2,8 @@
 // that hot loops allocate nothing after warm-up. Linking the ntk_sac_allocation_counter object
 // library into an executable interposes malloc, calloc, realloc and the aligned allocators
 // (forwarded to glibc's own): Eigen allocates with malloc and libstdc++'s operator new calls
-// malloc, so every allocation is seen, on every thread.
+// malloc, so every allocation is seen, on every thread. Under AddressSanitizer, which owns malloc,
+// the counting goes through its allocation hook instead.
 #pragma once
 
 #include <cstdint>
