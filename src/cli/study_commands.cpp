@@ -31,6 +31,7 @@
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
+#include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
@@ -196,11 +197,10 @@ int run_one(const study::StudyFile& s, const std::string& dir, const std::string
   const fs::path rdir = fs::path(dir) / run.id;
   fs::create_directories(rdir);
   if (fs::exists(rdir / "done")) return 0;
-  {
-    std::ofstream meta(rdir / "run.yaml");
-    meta << "id: " << run.id << "\ntask: " << run.task << "\ncondition: " << run.condition
-         << "\nseed: " << run.seed << "\npretraining: \"" << run.pretraining.describe() << "\"\n";
-  }
+  support::write_file_atomically((rdir / "run.yaml").string(),
+                                 "id: " + run.id + "\ntask: " + run.task + "\ncondition: " +
+                                     run.condition + "\nseed: " + std::to_string(run.seed) +
+                                     "\npretraining: \"" + run.pretraining.describe() + "\"\n");
   const fs::path log = rdir / "log.txt";
   sac::TrainConfig config = run.config;
   if (run.pretraining.enabled) {
@@ -378,7 +378,7 @@ int report(const std::string& dir) {
   const auto runs = study::expand(s, dir);
   const fs::path out = fs::path(dir) / "report";
   fs::create_directories(out);
-  std::ofstream curves(out / "curves.csv"), summary(out / "summary.csv"), md(out / "summary.md");
+  std::ostringstream curves, summary, md;  // written atomically once complete
   curves << "task,condition,step,mean,low,high,seeds\n";
   summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
              "threshold,reached,steps_to_threshold,stt_low,stt_high,final_diff,final_diff_low,"
@@ -484,9 +484,9 @@ int report(const std::string& dir) {
          << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " |\n";
     }
   }
-  curves.close();
-  summary.close();
-  md.close();
+  support::write_file_atomically((out / "curves.csv").string(), curves.str());
+  support::write_file_atomically((out / "summary.csv").string(), summary.str());
+  support::write_file_atomically((out / "summary.md").string(), md.str());
   std::printf("report: %s/{curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
               missing
                   ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()

@@ -117,7 +117,7 @@ void keep_rows(const fs::path& path, std::int64_t rows, const std::string& heade
   while (n < rows && std::getline(in, line)) {
     ++n;
     if (in.eof())  // the last line has no newline: cut while written
-      throw std::invalid_argument(where + " row " + std::to_string(n) + " ('" + line +
+      throw std::invalid_argument(where + " row " + std::to_string(n) + " ('" + line.substr(0, 80) +
                                   "') is cut short" + advice);
     const std::string problem = row_problem(line, columns, step_column, max_step, first);
     if (!problem.empty())

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "ntk_sac/sac/settings.h"
+#include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::study {
@@ -304,9 +305,7 @@ void claim_directory(const StudyFile& study, const std::string& dir) {
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
     throw std::invalid_argument("cannot create study directory '" + dir + "'");
-  std::ofstream out(recorded);
-  out << study.text;
-  if (!out) throw std::invalid_argument("cannot write " + recorded.string());
+  support::write_file_atomically(recorded.string(), study.text);
 }
 
 }  // namespace ntk_sac::study
