@@ -1,5 +1,7 @@
 #include "ntk_sac/support/allocation_counter.h"
 
+#include <malloc.h>
+
 #include <atomic>
 #include <cerrno>
 #include <cstddef>
@@ -16,10 +18,14 @@ std::uint64_t allocation_count() { return g_allocations.load(std::memory_order_r
 #ifdef __SANITIZE_ADDRESS__
 // AddressSanitizer owns malloc (replacing it crashes the program before main): count through the
 // allocation hook it runs on every malloc, calloc, realloc, aligned allocation and operator new.
-// (Declared here: GCC does not ship sanitizer/allocator_interface.h; libasan exports it.)
+// (Declared here, as the byte count below: GCC does not ship sanitizer/allocator_interface.h;
+// libasan exports both.)
 extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
                                                                              std::size_t),
                                                          void (*free_hook)(const volatile void*));
+extern "C" std::size_t __sanitizer_get_current_allocated_bytes();
+
+std::size_t ntk_sac::support::heap_bytes() { return __sanitizer_get_current_allocated_bytes(); }
 
 namespace {
 void on_malloc(const volatile void*, std::size_t) { count(); }
@@ -28,6 +34,11 @@ void on_free(const volatile void*) {}
     __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
 }  // namespace
 #else
+std::size_t ntk_sac::support::heap_bytes() {
+  const struct mallinfo2 m = mallinfo2();
+  return m.uordblks + m.hblkhd;
+}
+
 // glibc allows a program to replace malloc and friends and exports its own under these names.
 extern "C" {
 void* __libc_malloc(std::size_t size);

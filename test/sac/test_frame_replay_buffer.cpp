@@ -1,11 +1,11 @@
 // The pixel replay buffer: frame stacks at episode starts, wrap-around, sampling, bad use.
 #include <gtest/gtest.h>
-#include <malloc.h>
 
 #include <set>
 #include <vector>
 
 #include "ntk_sac/sac/frame_replay_buffer.h"
+#include "ntk_sac/support/allocation_counter.h"
 
 namespace ntk_sac::sac {
 namespace {
@@ -111,11 +111,9 @@ TEST(FrameReplayBuffer, StoresEachFrameOnce) {
   // transition (obs and next_obs); one frame per transition is a sixth of that.
   const int capacity = 1000;
   const double two_stacks = double(capacity) * 2 * 9 * 84 * 84;
-  const struct mallinfo2 before = mallinfo2();
+  const std::size_t before = support::heap_bytes();
   FrameReplayBuffer buffer({3, 84, 84}, 3, 6, capacity);
-  const struct mallinfo2 after = mallinfo2();
-  const double allocated =
-      double((after.uordblks + after.hblkhd) - (before.uordblks + before.hblkhd));
+  const double allocated = double(support::heap_bytes() - before);
   EXPECT_LT(allocated, two_stacks / 5);
   EXPECT_GE(allocated, double(capacity) * 3 * 84 * 84);  // every frame is kept
   EXPECT_EQ(buffer.observation_size(), 9 * 84 * 84);

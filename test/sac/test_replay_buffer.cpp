@@ -1,12 +1,12 @@
 // Replay buffer: one stored observation per step, wrap-around, exact capacity, seeded uniform
 // sampling, memory per transition, and checkpoint round trip.
 #include <gtest/gtest.h>
-#include <malloc.h>
 
 #include <map>
 #include <vector>
 
 #include "ntk_sac/sac/replay_buffer.h"
+#include "ntk_sac/support/allocation_counter.h"
 
 namespace ntk_sac::sac {
 namespace {
@@ -29,10 +29,7 @@ void expect_consistent(const float* obs, const float* action, float reward, cons
 }
 
 // Heap bytes in use, as glibc's allocator counts them (large blocks are mmapped).
-std::size_t heap_bytes() {
-  const struct mallinfo2 m = mallinfo2();
-  return m.uordblks + m.hblkhd;
-}
+using support::heap_bytes;  // glibc's or AddressSanitizer's count
 
 TEST(ReplayBuffer, StoresEachObservationOnce) {
   // pytorch_sac's buffer keeps obs and next_obs per transition: 2 obs_dim + action + 2 floats.

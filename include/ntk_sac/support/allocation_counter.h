@@ -6,12 +6,16 @@
 // the counting goes through its allocation hook instead.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace ntk_sac::support {
 
 /// Allocations made by the process so far.
 std::uint64_t allocation_count();
+
+/// Bytes the process holds on the heap now (glibc's count; AddressSanitizer's under it).
+std::size_t heap_bytes();
 
 /// Allocations made by `f()` (by any thread while it runs).
 template <typename F>
