@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,6 +32,7 @@
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
+#include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
@@ -196,11 +198,10 @@ int run_one(const study::StudyFile& s, const std::string& dir, const std::string
   const fs::path rdir = fs::path(dir) / run.id;
   fs::create_directories(rdir);
   if (fs::exists(rdir / "done")) return 0;
-  {
-    std::ofstream meta(rdir / "run.yaml");
-    meta << "id: " << run.id << "\ntask: " << run.task << "\ncondition: " << run.condition
-         << "\nseed: " << run.seed << "\npretraining: \"" << run.pretraining.describe() << "\"\n";
-  }
+  support::write_file_atomically((rdir / "run.yaml").string(),
+                                 "id: " + run.id + "\ntask: " + run.task + "\ncondition: " +
+                                     run.condition + "\nseed: " + std::to_string(run.seed) +
+                                     "\npretraining: \"" + run.pretraining.describe() + "\"\n");
   const fs::path log = rdir / "log.txt";
   sac::TrainConfig config = run.config;
   if (run.pretraining.enabled) {
@@ -230,8 +231,13 @@ std::int64_t steps_done(const study::Run& run, const std::string& dir) {
   std::string line, last;
   while (std::getline(in, line))
     if (!line.empty()) last = line;
-  if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;
-  return std::min<std::int64_t>(std::stoll(last), run.config.steps);
+  if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;  // header
+  std::int64_t step = 0;
+  const auto [end, error] = std::from_chars(last.data(), last.data() + last.size(), step);
+  if (error != std::errc() || (end != last.data() + last.size() && *end != ','))
+    throw std::runtime_error((rdir / "train" / "train.csv").string() + ": the last row ('" +
+                             last.substr(0, 80) + "') does not start with a step count");
+  return std::min<std::int64_t>(step, run.config.steps);
 }
 
 std::string duration(double seconds) {
@@ -387,9 +393,8 @@ int report(const std::string& dir) {
   const auto runs = study::expand(s, dir);
   const fs::path out = fs::path(dir) / "report";
   fs::create_directories(out);
-  std::ofstream curves(out / "curves.csv"), summary(out / "summary.csv"), md(out / "summary.md");
+  std::ostringstream curves, ntk_curves, summary, md;  // written atomically once complete
   curves << "task,condition,step,mean,low,high,seeds\n";
-  std::ofstream ntk_curves(out / "ntk_curves.csv");
   ntk_curves << "task,condition,step,metric,mean,low,high,seeds\n";
   summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
              "threshold,reached,steps_to_threshold,stt_low,stt_high,final_diff,final_diff_low,"
@@ -522,10 +527,10 @@ int report(const std::string& dir) {
          << ntk_change << " |\n";
     }
   }
-  curves.close();
-  ntk_curves.close();
-  summary.close();
-  md.close();
+  support::write_file_atomically((out / "curves.csv").string(), curves.str());
+  support::write_file_atomically((out / "ntk_curves.csv").string(), ntk_curves.str());
+  support::write_file_atomically((out / "summary.csv").string(), summary.str());
+  support::write_file_atomically((out / "summary.md").string(), md.str());
   std::printf("report: %s/{curves.csv,ntk_curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
               missing
                   ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
