@@ -48,16 +48,27 @@ Network<T> make_mlp(const MlpSpec& spec) {
     throw std::invalid_argument("make_mlp: input and output sizes must be positive");
   Network<T> net;
   int in = spec.input_dim;
+  if (spec.fourier.enabled()) {
+    net.add(std::make_unique<FourierFeatures<T>>(in, spec.fourier.width, spec.fourier.scale,
+                                                 spec.fourier.kind == FeatureKind::kRff),
+            "fourier");
+    in = spec.fourier.width;
+  }
+  // The MLP's layers are numbered from 0 after the Fourier features, as FFN's Q1 and trunk.
+  const int first = net.num_layers();
+  auto add = [&](auto layer) {
+    net.add(std::move(layer), std::to_string(net.num_layers() - first));
+  };
   for (int width : spec.hidden) {
-    net.add(std::make_unique<Linear<T>>(in, width));
-    if (spec.layer_norm) net.add(std::make_unique<LayerNorm<T>>(width));
+    add(std::make_unique<Linear<T>>(in, width));
+    if (spec.layer_norm) add(std::make_unique<LayerNorm<T>>(width));
     if (spec.activation == ActivationKind::kReLU)
-      net.add(std::make_unique<ReLU<T>>(width));
+      add(std::make_unique<ReLU<T>>(width));
     else
-      net.add(std::make_unique<Tanh<T>>(width));
+      add(std::make_unique<Tanh<T>>(width));
     in = width;
   }
-  net.add(std::make_unique<Linear<T>>(in, spec.output_dim));
+  add(std::make_unique<Linear<T>>(in, spec.output_dim));
   return net;
 }
 

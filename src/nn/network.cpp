@@ -60,9 +60,13 @@ void Network<T>::bind(T* params, T* grads) {
 template <typename T>
 void Network<T>::rebind_layers() {
   std::size_t offset = 0;
+  frozen_.clear();
   for (auto& layer : layers_) {
     layer->bind(params_ + offset, grads_ + offset);
-    offset += layer->num_parameters();
+    for (const auto& p : layer->parameter_shapes()) {
+      if (p.frozen) frozen_.emplace_back(offset, p.size());
+      offset += p.size();
+    }
   }
 }
 
@@ -151,10 +155,19 @@ std::vector<NamedParameter> Network<T>::named_parameters(const std::string& pref
   std::size_t offset = 0;
   for (int i = 0; i < num_layers(); ++i)
     for (const auto& p : layers_[i]->parameter_shapes()) {
-      out.push_back({prefix + names_[i] + "." + p.name, p.shape, offset, p.size()});
+      out.push_back({prefix + names_[i] + "." + p.name, p.shape, offset, p.size(), p.frozen});
       offset += p.size();
     }
   return out;
+}
+
+template <typename T>
+void Network<T>::zero_frozen(Vector<T>& v) const {
+  if (v.size() != Eigen::Index(size_))
+    throw std::invalid_argument("Network::zero_frozen: vector has " + std::to_string(v.size()) +
+                                " elements, the network " + std::to_string(size_) + " parameters");
+  for (const auto& [offset, size] : frozen_)
+    v.segment(Eigen::Index(offset), Eigen::Index(size)).setZero();
 }
 
 template <typename T>

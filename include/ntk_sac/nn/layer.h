@@ -19,6 +19,9 @@ namespace ntk_sac::nn {
 struct ParameterShape {
   std::string name;
   std::vector<std::int64_t> shape;
+  /// Not trained: its gradient is always zero (so Adam and SGD never move it) and it is outside
+  /// the tangent kernel (e.g. the random Fourier features' W).
+  bool frozen = false;
   std::size_t size() const {
     std::size_t n = 1;
     for (auto d : shape) n *= static_cast<std::size_t>(d);

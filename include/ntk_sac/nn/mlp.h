@@ -1,11 +1,13 @@
 // Multi-layer perceptrons as pytorch_sac's utils.mlp builds them:
 // Linear(in, h1) act Linear(h1, h2) act ... Linear(hk, out), named "0", "1", ... like
-// torch.nn.Sequential, so checkpoints load with load_state_dict.
+// torch.nn.Sequential, so checkpoints load with load_state_dict. With Fourier features (FFN), a
+// FourierFeatures layer named "fourier" comes first and the MLP takes its outputs.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "ntk_sac/nn/fourier.h"
 #include "ntk_sac/nn/network.h"
 
 namespace ntk_sac::nn {
@@ -22,6 +24,7 @@ struct MlpSpec {
   ActivationKind activation = ActivationKind::kReLU;
   /// A LayerNorm after each hidden Linear (before the activation); off in pytorch_sac.
   bool layer_norm = false;
+  FourierSpec fourier{};  ///< Fourier features before the first Linear; off by default
 };
 
 /// "1024,1024" -> {1024, 1024}; throws std::invalid_argument on anything else.

@@ -7,6 +7,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ntk_sac/nn/blas.h"
@@ -28,6 +29,7 @@ struct NamedParameter {
   std::vector<std::int64_t> shape;
   std::size_t offset = 0;  ///< index of its first element in parameters()
   std::size_t size = 0;
+  bool frozen = false;  ///< never trained (ParameterShape::frozen)
 };
 
 template <typename T>
@@ -62,6 +64,9 @@ class Network {
 
   void initialize(Init scheme, std::mt19937_64& rng);
   void zero_grad() { set_zero(gradients()); }
+  /// Zeroes the entries of a parameter-sized vector that belong to frozen parameters: a random
+  /// direction U of the pretraining surrogate then spans only what is trained.
+  void zero_frozen(Vector<T>& v) const;
 
   /// Forward pass of a batch (B x in_features); returns the B x out_features output. Keeps every
   /// layer's input for backward(). Buffers are reused: no allocation while B stays the same.
@@ -108,6 +113,7 @@ class Network {
   std::vector<Matrix<T>> grads_acts_{1};
   std::vector<Matrix<T>> row_grads_{1};  // input_gradient_of_rows's, sized for the whole batch
   std::vector<bool> row_seen_;
+  std::vector<std::pair<std::size_t, std::size_t>> frozen_;  // offset and size of each
 };
 
 /// Several networks laid out one after another in one parameter buffer and one gradient buffer.
