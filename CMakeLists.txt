@@ -106,6 +106,9 @@ file(GLOB sac_sources CONFIGURE_DEPENDS src/sac/*.cpp)
 add_library(ntk_sac_sac ${sac_sources})
 ntk_sac_core_target(ntk_sac_sac)
 target_link_libraries(ntk_sac_sac PUBLIC ntk_sac_ntk yaml-cpp)
+target_compile_definitions(ntk_sac_sac PRIVATE
+  NTK_SAC_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  NTK_SAC_INSTALL_CONFIG_DIR="${share_dir}/config")
 
 # Pretraining (Algorithm 1).
 file(GLOB pretrain_sources CONFIGURE_DEPENDS src/pretrain/*.cpp)
@@ -113,9 +116,6 @@ list(REMOVE_ITEM pretrain_sources ${PROJECT_SOURCE_DIR}/src/pretrain/ntk.cpp)
 add_library(ntk_sac_pretrain ${pretrain_sources})
 ntk_sac_core_target(ntk_sac_pretrain)
 target_link_libraries(ntk_sac_pretrain PUBLIC ntk_sac_sac)
-target_compile_definitions(ntk_sac_pretrain PRIVATE
-  NTK_SAC_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
-  NTK_SAC_INSTALL_CONFIG_DIR="${share_dir}/config")
 
 # Studies: study files expanded into runs over seeds, and the statistics of their curves.
 file(GLOB study_sources CONFIGURE_DEPENDS src/study/*.cpp)
@@ -203,6 +203,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_study.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(study PROPERTIES TIMEOUT 300)
+  # A two-run study of Fourier-feature critics (FFN), one of them pretrained.
+  add_test(NAME fourier_study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_fourier_study.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fourier_study PROPERTIES TIMEOUT 300)
   # The same as a Slurm job array on a one-node cluster of this machine (munge, slurm-wlm).
   add_test(NAME slurm COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_slurm.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
@@ -249,8 +253,8 @@ catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update
   scripts/check_pytorch.py scripts/plot_study.py scripts/pytorch_sac_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(PROGRAMS bench/compare_pytorch.sh scripts/build.sh scripts/experiment.sh
-  scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
+install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh scripts/build.sh
+  scripts/experiment.sh scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
   scripts/slurm_study.sh
   scripts/test.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

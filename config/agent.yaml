@@ -18,6 +18,12 @@ progress_seconds: 1e+01  # seconds between progress lines
 threads: 0  # GEMM threads; 0: 2 for widths >= 256 on two cores or more, else 1
 hidden: 1024,1024  # hidden widths of actor and critic, e.g. 1024,1024
 activation: relu  # hidden activation of actor and critic: relu or tanh
+critic_features: none  # first layer of each critic head on concat(obs, action): none (Linear), lff (learned Fourier features sin(pi (W x + c)), FFN) or rff (the same with W frozen)
+fourier_scale: auto  # the critic's Fourier features draw W ~ N(0, (scale / inputs)^2); auto: FFN's scale for the task (fourier.scale in config/tasks/<task>.yaml)
+fourier_width: 0  # Fourier features of each critic head; 0: 40 x (obs + action dims), FFN's
+actor_features: none  # first layer of the actor on obs: none, lff or rff (as critic_features)
+actor_fourier_scale: auto  # scale of the actor's Fourier features; auto: fourier_scale's
+actor_fourier_width: 0  # Fourier features of the actor; 0: 40 x obs dims, FFN's
 log_std_min: -5  # lower bound of the actor's log standard deviation
 log_std_max: 2  # upper bound of the actor's log standard deviation
 batch_size: 1024  # transitions per update

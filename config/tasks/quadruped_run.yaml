@@ -17,3 +17,9 @@ pretrain:
   batch: 1024
   # U ~ N(0, I) draws averaged per step (the paper uses one)
   num_u: 1
+# Fourier-feature critics and actors (FFN: Yang, Ajay and Agrawal, ICLR 2022; code geyang/ffn): the
+# scale FFN chose for this task with a target network; what `fourier_scale: auto` (the training
+# setting's default) uses when critic_features or actor_features is lff or rff.
+fourier:
+  # W ~ N(0, (scale / inputs)^2) in y = sin(pi (W x + c))
+  scale: 1e-4

@@ -7,6 +7,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "ntk_sac/nn/fourier.h"
 #include "ntk_sac/nn/layer.h"
 
 namespace ntk_sac::pretrain {
@@ -28,7 +29,9 @@ template <typename T>
 bool closed_form_applies(const nn::Network<T>& net) {
   for (int i = 0; i < net.num_layers(); ++i) {
     const auto t = net.layer(i).type();
-    if (t != "linear" && t != "relu" && t != "tanh" && t != "layer_norm") return false;
+    if (t != "linear" && t != "relu" && t != "tanh" && t != "layer_norm" && t != "lff" &&
+        t != "rff")
+      return false;
   }
   return true;
 }
@@ -52,6 +55,15 @@ nn::MatrixD ntk(nn::Network<T>& net, const nn::Matrix<T>& x) {
       const nn::MatrixD delta = net.activation_gradient(i + 1).template cast<double>();
       nn::MatrixD hh = h * h.transpose();
       hh.array() += 1.0;  // the bias: its per-sample gradient is Delta itself
+      k.array() += (delta * delta.transpose()).array() * hh.array();
+    } else if (type == "lff" || type == "rff") {
+      // As a Linear layer on dQ/dz = dQ/dy o pi cos(pi z); RFF's frozen W adds no x x^T term.
+      const auto& ff = static_cast<const nn::FourierFeatures<T>&>(net.layer(i));
+      const nn::MatrixD h = net.activation(i).template cast<double>();
+      const nn::MatrixD delta =
+          net.activation_gradient(i + 1).cwiseProduct(ff.slope()).template cast<double>();
+      nn::MatrixD hh = nn::MatrixD::Ones(n, n);
+      if (!ff.frozen()) hh += h * h.transpose();
       k.array() += (delta * delta.transpose()).array() * hh.array();
     } else if (type == "layer_norm") {
       const auto& ln = static_cast<const nn::LayerNorm<T>&>(net.layer(i));
@@ -96,7 +108,8 @@ nn::Vector<T> directional_derivative(nn::Network<T>& net, const nn::Matrix<T>& x
   bool forward_mode = true;
   for (int i = 0; i < net.num_layers(); ++i) {
     const auto t = net.layer(i).type();
-    forward_mode = forward_mode && (t == "linear" || t == "relu" || t == "tanh");
+    forward_mode =
+        forward_mode && (t == "linear" || t == "relu" || t == "tanh" || t == "lff" || t == "rff");
   }
   if (!forward_mode) return per_sample_gradients(net, x) * u;
   // Tangent propagation: z = h W^T + b gives dz = dh W^T + h U_W^T + u_b.
@@ -115,6 +128,17 @@ nn::Vector<T> directional_derivative(nn::Network<T>& net, const nn::Matrix<T>& x
       nn::Matrix<T> next = tangent * w.transpose() + net.activation(i) * uw.transpose();
       next.rowwise() += ub.transpose();
       tangent = std::move(next);
+    } else if (type == "lff" || type == "rff") {
+      // dy = pi cos(pi z) o (dx W^T + x U_W^T + u_c), without U_W when W is frozen.
+      const auto& ff = static_cast<const nn::FourierFeatures<T>&>(layer);
+      const int in = ff.in_features(), out = ff.out_features();
+      nn::ConstMatrixMap<T> w(ff.weight(), out, in);
+      nn::ConstMatrixMap<T> uw(u.data() + offset, out, in);
+      nn::ConstVectorMap<T> ub(u.data() + offset + std::size_t(out) * in, out);
+      nn::Matrix<T> next = tangent * w.transpose();
+      if (!ff.frozen()) next += net.activation(i) * uw.transpose();
+      next.rowwise() += ub.transpose();
+      tangent = next.cwiseProduct(ff.slope());
     } else if (type == "relu") {
       tangent = (net.activation(i + 1).array() > T(0)).select(tangent, T(0));
     } else {  // tanh

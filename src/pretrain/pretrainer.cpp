@@ -58,18 +58,6 @@ bool PretrainConfig::use_double() const {
   return precision == Precision::kDouble;
 }
 
-std::string config_directory() {
-  if (const char* env = std::getenv("NTK_SAC_CONFIG_DIR")) return env;
-#ifdef NTK_SAC_SOURCE_CONFIG_DIR
-  if (std::filesystem::is_directory(NTK_SAC_SOURCE_CONFIG_DIR)) return NTK_SAC_SOURCE_CONFIG_DIR;
-#endif
-#ifdef NTK_SAC_INSTALL_CONFIG_DIR
-  return NTK_SAC_INSTALL_CONFIG_DIR;
-#else
-  return "config";
-#endif
-}
-
 bool apply_task_preset(const std::string& task, PretrainConfig& config,
                        const std::string& config_dir) {
   const std::string dir = config_dir.empty() ? config_directory() : config_dir;
@@ -353,6 +341,7 @@ class Run {
     double j = 0;
     for (int k = 0; k < cfg_.num_u; ++k) {
       gauss_[std::size_t(h)].fill(u_);
+      net.zero_frozen(u_);  // U spans the trained parameters (not RFF's W)
       j += surrogate_[std::size_t(h)].evaluate(net, x2_, u_, coef, grad_);
       step_ += grad_;
     }

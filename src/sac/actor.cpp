@@ -13,6 +13,7 @@ nn::MlpSpec ActorSpec::mlp() const {
   m.hidden = hidden;
   m.output_dim = 2 * action_dim;
   m.activation = activation;
+  m.fourier = features;
   return m;
 }
 
@@ -34,6 +35,8 @@ void Actor::act(const float* obs, bool deterministic, Rng& rng, float* action) {
       const int in = layer.in_features(), out = layer.out_features();
       y.noalias() = nn::ConstMatrixMap<float>(linear->weight(), out, in) * x;
       y += nn::ConstVectorMap<float>(linear->bias(), out);
+    } else if (const auto* fourier = dynamic_cast<const nn::FourierFeatures<float>*>(&layer)) {
+      fourier->forward_one(x, y);
     } else if (layer.type() == "relu") {
       y = x.cwiseMax(0.f);
     } else if (layer.type() == "tanh") {

@@ -6,12 +6,26 @@
 namespace ntk_sac::sac {
 namespace {
 
-ActorSpec actor_spec(int obs_dim, int action_dim, const SacConfig& c) {
+// FFN's width is 40 features per input.
+nn::FourierSpec fourier_spec(nn::FeatureKind kind, int width, double scale, int inputs) {
+  nn::FourierSpec f;
+  f.kind = kind;
+  if (!f.enabled()) return f;
+  f.width = width > 0 ? width : 40 * inputs;
+  f.scale = scale;
+  return f;
+}
+
+}  // namespace
+
+ActorSpec make_actor_spec(int obs_dim, int action_dim, const SacConfig& c) {
   ActorSpec s;
   s.obs_dim = obs_dim;
   s.action_dim = action_dim;
   s.hidden = c.hidden;
   s.activation = c.activation;
+  s.features =
+      fourier_spec(c.actor_features, c.actor_fourier_width, c.actor_fourier_scale, obs_dim);
   s.log_std_min = float(c.log_std_min);
   s.log_std_max = float(c.log_std_max);
   return s;
@@ -23,7 +37,17 @@ CriticSpec make_critic_spec(int obs_dim, int action_dim, const SacConfig& c) {
   s.action_dim = action_dim;
   s.hidden = c.hidden;
   s.activation = c.activation;
+  s.features =
+      fourier_spec(c.critic_features, c.fourier_width, c.fourier_scale, obs_dim + action_dim);
   return s;
+}
+
+namespace {
+
+// Checked before any network is built from it.
+SacConfig validated(const SacConfig& c) {
+  c.validate();
+  return c;
 }
 
 // The two critics are independent: run them on one core each when asked and there are threads
@@ -64,13 +88,13 @@ SacAgent::SacAgent(int obs_dim, int action_dim, const SacConfig& config, std::ui
                    int episode_length)
     : obs_dim_(obs_dim),
       action_dim_(action_dim),
-      config_(config),
+      config_(validated(config)),
       target_entropy_(std::isnan(config.target_entropy) ? -double(action_dim)
                                                         : config.target_entropy),
       parallel_critics_(config.parallel_critics),
       critic_(make_critic_spec(obs_dim, action_dim, config)),
       critic_target_(critic_),
-      actor_(actor_spec(obs_dim, action_dim, config)),
+      actor_(make_actor_spec(obs_dim, action_dim, config)),
       log_alpha_(nn::VectorF::Constant(1, float(std::log(config.init_temperature)))),
       log_alpha_grad_(nn::VectorF::Zero(1)),
       critic_opt_(critic_.num_parameters(), config.critic_lr, config.critic_beta1,
@@ -82,7 +106,6 @@ SacAgent::SacAgent(int obs_dim, int action_dim, const SacConfig& config, std::ui
       policy_rng_(derive_seed(seed, 1)),
       replay_rng_(derive_seed(seed, 2)),
       explore_rng_(derive_seed(seed, 3)) {
-  config_.validate();
   Rng init_rng(network_init_seed(seed));
   critic_.initialize(init_rng);
   actor_.initialize(init_rng);

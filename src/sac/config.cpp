@@ -1,6 +1,8 @@
 #include "ntk_sac/sac/config.h"
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 #include <thread>
 
 namespace ntk_sac::sac {
@@ -10,6 +12,18 @@ int default_threads(const SacConfig& sac) {
   for (int w : sac.hidden) widest = std::max(widest, w);
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   return widest >= 256 ? std::min(2, cores) : 1;
+}
+
+std::string config_directory() {
+  if (const char* env = std::getenv("NTK_SAC_CONFIG_DIR")) return env;
+#ifdef NTK_SAC_SOURCE_CONFIG_DIR
+  if (std::filesystem::is_directory(NTK_SAC_SOURCE_CONFIG_DIR)) return NTK_SAC_SOURCE_CONFIG_DIR;
+#endif
+#ifdef NTK_SAC_INSTALL_CONFIG_DIR
+  return NTK_SAC_INSTALL_CONFIG_DIR;
+#else
+  return "config";
+#endif
 }
 
 int TrainConfig::resolved_threads() const { return threads > 0 ? threads : default_threads(sac); }

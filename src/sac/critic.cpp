@@ -1,5 +1,8 @@
 #include "ntk_sac/sac/critic.h"
 
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace ntk_sac::sac {
@@ -10,12 +13,16 @@ nn::MlpSpec CriticSpec::mlp() const {
   m.hidden = hidden;
   m.output_dim = 1;
   m.activation = activation;
+  m.fourier = features;
   return m;
 }
 
 std::string CriticSpec::describe() const {
-  return "obs " + std::to_string(obs_dim) + ", action " + std::to_string(action_dim) + ", hidden " +
-         nn::format_widths(hidden) + ", " + nn::to_string(activation);
+  const std::string fourier = features.enabled() ? ", " + nn::to_string(features.kind) + " " +
+                                                       std::to_string(features.width)
+                                                 : std::string();
+  return "obs " + std::to_string(obs_dim) + ", action " + std::to_string(action_dim) + fourier +
+         ", hidden " + nn::format_widths(hidden) + ", " + nn::to_string(activation);
 }
 
 DoubleQCritic::DoubleQCritic(const CriticSpec& spec)
@@ -46,11 +53,19 @@ void DoubleQCritic::read_from(const nn::SafeTensors& st, const std::string& pref
 }
 
 std::map<std::string, std::string> critic_metadata(const CriticSpec& spec) {
-  return {{"format", "ntk_sac.double_q_critic"},
-          {"obs_dim", std::to_string(spec.obs_dim)},
-          {"action_dim", std::to_string(spec.action_dim)},
-          {"hidden", nn::format_widths(spec.hidden)},
-          {"activation", nn::to_string(spec.activation)}};
+  std::map<std::string, std::string> m{{"format", "ntk_sac.double_q_critic"},
+                                       {"obs_dim", std::to_string(spec.obs_dim)},
+                                       {"action_dim", std::to_string(spec.action_dim)},
+                                       {"hidden", nn::format_widths(spec.hidden)},
+                                       {"activation", nn::to_string(spec.activation)}};
+  if (spec.features.enabled()) {  // plain critics' files stay as they were
+    char scale[32];
+    std::snprintf(scale, sizeof scale, "%.17g", spec.features.scale);
+    m["features"] = nn::to_string(spec.features.kind);
+    m["fourier_width"] = std::to_string(spec.features.width);
+    m["fourier_scale"] = scale;
+  }
+  return m;
 }
 
 CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
@@ -74,8 +89,20 @@ CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
   try {
     spec.hidden = nn::parse_widths(st.meta("hidden"));
     spec.activation = nn::parse_activation(st.meta("activation"));
+    const auto features = st.metadata.find("features");
+    if (features != st.metadata.end()) spec.features.kind = nn::parse_features(features->second);
   } catch (const std::invalid_argument& e) {
     throw nn::CheckpointError(st.source + ": " + e.what());
+  }
+  if (spec.features.enabled()) {
+    spec.features.width = integer("fourier_width");
+    const std::string& text = st.meta("fourier_scale");
+    char* end = nullptr;
+    spec.features.scale = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !(spec.features.scale > 0) ||
+        !std::isfinite(spec.features.scale))
+      throw nn::CheckpointError(st.source + ": metadata 'fourier_scale' is '" + text +
+                                "', not a positive number");
   }
   return spec;
 }

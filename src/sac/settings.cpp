@@ -6,7 +6,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <type_traits>
@@ -36,6 +38,7 @@ std::string format(Int v) {
 }
 std::string format(const std::vector<int>& v) { return nn::format_widths(v); }
 std::string format(nn::ActivationKind v) { return nn::to_string(v); }
+std::string format(nn::FeatureKind v) { return nn::to_string(v); }
 std::string format(const Betas& v) { return format(v.first) + "," + format(v.second); }
 
 std::string trimmed(const std::string& text) {
@@ -83,6 +86,7 @@ void parse(const std::string& text, std::vector<int>& v) {
 void parse(const std::string& text, nn::ActivationKind& v) {
   v = nn::parse_activation(trimmed(text));
 }
+void parse(const std::string& text, nn::FeatureKind& v) { v = nn::parse_features(trimmed(text)); }
 void parse(const std::string& text, Betas& v) {
   const auto comma = text.find(',');
   if (comma == std::string::npos || text.find(',', comma + 1) != std::string::npos)
@@ -99,6 +103,7 @@ const char* kind_of() {
   if constexpr (std::is_same_v<T, std::string>) return "text";
   if constexpr (std::is_same_v<T, std::vector<int>>) return "widths";
   if constexpr (std::is_same_v<T, nn::ActivationKind>) return "activation";
+  if constexpr (std::is_same_v<T, nn::FeatureKind>) return "features";
   return "pair";
 }
 
@@ -121,6 +126,11 @@ Check<T> between(T lo, T hi) {
     return v >= lo && v <= hi
                ? ""
                : "must be in [" + format(lo) + ", " + format(hi) + "] (got " + format(v) + ")";
+  };
+}
+Check<double> positive_or_auto() {
+  return [](const double& v) {
+    return std::isnan(v) || v > 0 ? "" : "must be positive or auto (got " + format(v) + ")";
   };
 }
 Check<double> within(double lo, double hi, bool open_lo, bool open_hi) {
@@ -270,6 +280,30 @@ std::vector<Setting> make_table() {
           "activation", "hidden activation of actor and critic: relu or tanh",
           [](auto& c) -> auto& { return c.sac.activation; }, {}, agent),
       make(
+          "critic_features",
+          "first layer of each critic head on concat(obs, action): none (Linear), lff (learned "
+          "Fourier features sin(pi (W x + c)), FFN) or rff (the same with W frozen)",
+          [](auto& c) -> auto& { return c.sac.critic_features; }, {}, agent),
+      make(
+          "fourier_scale",
+          "the critic's Fourier features draw W ~ N(0, (scale / inputs)^2); auto: FFN's scale "
+          "for the task (fourier.scale in config/tasks/<task>.yaml)",
+          [](auto& c) -> auto& { return c.sac.fourier_scale; }, positive_or_auto(), agent),
+      make(
+          "fourier_width",
+          "Fourier features of each critic head; 0: 40 x (obs + action dims), FFN's",
+          [](auto& c) -> auto& { return c.sac.fourier_width; }, non_negative<int>(), agent),
+      make(
+          "actor_features",
+          "first layer of the actor on obs: none, lff or rff (as critic_features)",
+          [](auto& c) -> auto& { return c.sac.actor_features; }, {}, agent),
+      make(
+          "actor_fourier_scale", "scale of the actor's Fourier features; auto: fourier_scale's",
+          [](auto& c) -> auto& { return c.sac.actor_fourier_scale; }, positive_or_auto(), agent),
+      make(
+          "actor_fourier_width", "Fourier features of the actor; 0: 40 x obs dims, FFN's",
+          [](auto& c) -> auto& { return c.sac.actor_fourier_width; }, non_negative<int>(), agent),
+      make(
           "log_std_min", "lower bound of the actor's log standard deviation",
           [](auto& c) -> auto& { return c.sac.log_std_min; }, {}, agent),
       make(
@@ -349,6 +383,15 @@ void validate_settings(const TrainConfig& c, bool agent_only) {
     require(problem.empty(), s.name + ": " + problem);
   }
   require(c.sac.log_std_min < c.sac.log_std_max, "log_std_min must be below log_std_max");
+  // Networks are built with numbers: auto must have been resolved (resolve_fourier_scales()).
+  const bool critic_auto =
+      c.sac.critic_features != nn::FeatureKind::kNone && std::isnan(c.sac.fourier_scale);
+  const bool actor_auto =
+      c.sac.actor_features != nn::FeatureKind::kNone && std::isnan(c.sac.actor_fourier_scale);
+  require(!critic_auto && !actor_auto,
+          std::string(critic_auto ? "fourier_scale" : "actor_fourier_scale") +
+              ": auto is FFN's scale for the task and is resolved by a training run; the agent "
+              "alone needs a positive number");
 }
 
 // YAML value as the table's text: sequences become comma lists.
@@ -425,7 +468,42 @@ void SacConfig::validate() const {
 
 void TrainConfig::validate() const {
   require(!task.empty(), "task: required");
-  validate_settings(*this, /*agent_only=*/false);
+  TrainConfig resolved = *this;
+  resolve_fourier_scales(resolved);
+  validate_settings(resolved, /*agent_only=*/false);
+}
+
+std::optional<double> fourier_scale_preset(const std::string& task) {
+  const std::string path = config_directory() + "/tasks/" + task + ".yaml";
+  if (!std::filesystem::is_regular_file(path)) return std::nullopt;
+  try {
+    const YAML::Node scale = YAML::LoadFile(path)["fourier"]["scale"];
+    if (!scale) return std::nullopt;
+    const double v = scale.as<double>();
+    require(v > 0 && std::isfinite(v), "fourier.scale must be a positive number");
+    return v;
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  }
+}
+
+void resolve_fourier_scales(TrainConfig& c) {
+  SacConfig& s = c.sac;
+  const bool critic = s.critic_features != nn::FeatureKind::kNone;
+  const bool actor = s.actor_features != nn::FeatureKind::kNone;
+  if (std::isnan(s.fourier_scale) && (critic || (actor && std::isnan(s.actor_fourier_scale)))) {
+    const auto preset = fourier_scale_preset(c.task);
+    require(preset.has_value(),
+            "fourier_scale: auto, but there is no FFN scale for task '" + c.task +
+                "' (fourier.scale in " + config_directory() + "/tasks/" + c.task +
+                ".yaml; FFN's paper gives one for acrobot_swingup, cheetah_run, finger_turn_hard, "
+                "hopper_hop, humanoid_run, quadruped_run, quadruped_walk, walker_run): give "
+                "fourier_scale a positive number");
+    s.fourier_scale = *preset;
+  }
+  if (actor && std::isnan(s.actor_fourier_scale)) s.actor_fourier_scale = s.fourier_scale;
 }
 
 std::string to_yaml(const TrainConfig& c) {

@@ -143,6 +143,7 @@ std::uint64_t TrainingLoop::episode_seed() const {
 TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* progress)
     : config_(std::move(config)), shape_(std::move(shape)), progress_(progress) {
   files_ = !config_.out.empty();
+  if (!config_.task.empty()) resolve_fourier_scales(config_);  // config.yaml records the numbers
   config_.validate();
   if (shape_.name != config_.task)
     throw std::invalid_argument("task: the settings name " + config_.task +
@@ -153,11 +154,7 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
         " but the environment repeats actions " + std::to_string(shape_.action_repeat) + " times");
   const bool has_checkpoint = files_ && fs::exists(checkpoint_path());
 
-  CriticSpec spec;
-  spec.obs_dim = shape_.obs_dim;
-  spec.action_dim = shape_.action_dim;
-  spec.hidden = config_.sac.hidden;
-  spec.activation = config_.sac.activation;
+  const CriticSpec spec = make_critic_spec(shape_.obs_dim, shape_.action_dim, config_.sac);
   if (!config_.critic_init.empty() && !has_checkpoint) {
     if (!fs::is_regular_file(config_.critic_init))
       throw std::invalid_argument("critic_init: no file '" + config_.critic_init + "'");

@@ -285,6 +285,7 @@ std::vector<Run> expand(const StudyFile& study, const std::string& dir) {
         config.seed = seed;
         config.steps = study.steps;
         config.out = (fs::path(dir) / run.id / "train").string();
+        sac::resolve_fourier_scales(config);  // runs and their commands carry numbers
         runs.push_back(std::move(run));
       }
   return runs;

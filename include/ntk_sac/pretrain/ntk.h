@@ -12,7 +12,8 @@ namespace ntk_sac::pretrain {
 
 /// Exact empirical NTK of `net` (scalar output) on the rows of x, without an n x P Jacobian: one
 /// forward pass and one backward pass with output gradient 1 for every sample (not summed), then
-/// per Linear layer K += (Delta Delta^T) o (H H^T + 1) and per LayerNorm
+/// per Linear layer K += (Delta Delta^T) o (H H^T + 1), per Fourier-feature layer the same with
+/// Delta = dQ/dy o pi cos(pi z) (without H H^T when W is frozen, RFF), and per LayerNorm
 /// K += (D o Xhat)(D o Xhat)^T + D D^T. Networks with other parameterised layers fall back to
 /// ntk_naive(). Returns K in double whatever T is.
 template <typename T>
@@ -27,7 +28,8 @@ template <typename T>
 nn::Matrix<T> per_sample_gradients(nn::Network<T>& net, const nn::Matrix<T>& x);
 
 /// Exact directional derivatives grad_theta Q(x_i) . U for every row (forward-mode, batched, for
-/// MLPs of Linear/activation layers; others fall back to per-sample gradients).
+/// MLPs of Linear, Fourier-feature and activation layers; others fall back to per-sample
+/// gradients).
 template <typename T>
 nn::Vector<T> directional_derivative(nn::Network<T>& net, const nn::Matrix<T>& x,
                                      const nn::Vector<T>& u);

@@ -14,6 +14,7 @@
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/sac/config.h"
 
 namespace ntk_sac::pretrain {
 
@@ -79,9 +80,8 @@ struct ExplicitHyperparameters {
 bool resolve_hyperparameters(const std::string& task, const ExplicitHyperparameters& given,
                              PretrainConfig& config, bool use_preset = true,
                              const std::string& config_dir = {});
-/// Where presets are read from: $NTK_SAC_CONFIG_DIR, the source tree's config/ or the installed
-/// one.
-std::string config_directory();
+/// Where presets are read from (sac/config.h).
+using sac::config_directory;
 
 struct HeadStats {
   double j = 0;              ///< mean objective over the epoch's steps

@@ -1,5 +1,6 @@
 // pytorch_sac's DiagGaussianActor: an MLP `trunk` obs -> [mu | raw] (2|A|), with the squashed
-// Gaussian of squashed_gaussian.h on top. Checkpoint names trunk.0.weight, ... as the module.
+// Gaussian of squashed_gaussian.h on top. Checkpoint names trunk.0.weight, ... as the module
+// (FFN's actor: trunk.fourier.linear.* for its actor_rff.linear.*, then trunk.0.weight, ...).
 #pragma once
 
 #include <random>
@@ -18,6 +19,7 @@ struct ActorSpec {
   int action_dim = 0;
   std::vector<int> hidden{1024, 1024};
   nn::ActivationKind activation = nn::ActivationKind::kReLU;
+  nn::FourierSpec features{};  ///< Fourier features on obs before the hidden layers (FFN)
   float log_std_min = -5, log_std_max = 2;
   nn::MlpSpec mlp() const;
 };

@@ -35,6 +35,11 @@ struct UpdateStats {
   bool target_updated = false;
 };
 
+/// The critic an agent with these settings builds (Fourier width 0 resolved to 40 x inputs).
+CriticSpec make_critic_spec(int obs_dim, int action_dim, const SacConfig& config);
+/// The actor an agent with these settings builds.
+ActorSpec make_actor_spec(int obs_dim, int action_dim, const SacConfig& config);
+
 class SacAgent {
  public:
   /// `episode_length` sizes the replay buffer's per-episode entries (agent steps per episode).

@@ -20,6 +20,15 @@ struct SacConfig {
   std::vector<int> hidden{1024, 1024};
   nn::ActivationKind activation = nn::ActivationKind::kReLU;
   double log_std_min = -5, log_std_max = 2;
+  // Fourier features as the first layer (FFN, Yang et al. 2022; off in pytorch_sac). A scale of
+  // NaN ("auto") is FFN's for the task (resolve_fourier_scales()); a width of 0 is FFN's 40 x the
+  // layer's inputs.
+  nn::FeatureKind critic_features = nn::FeatureKind::kNone;
+  double fourier_scale = std::numeric_limits<double>::quiet_NaN();
+  int fourier_width = 0;
+  nn::FeatureKind actor_features = nn::FeatureKind::kNone;
+  double actor_fourier_scale = std::numeric_limits<double>::quiet_NaN();  ///< NaN: fourier_scale
+  int actor_fourier_width = 0;
 
   int batch_size = 1024;
   double discount = 0.99;
@@ -73,6 +82,10 @@ struct TrainConfig {
 /// GEMM threads when none are asked for: 2 (with the critics on one each) for widths >= 256 on a
 /// machine with two cores or more, else 1 (smaller products do not pay for the threads).
 int default_threads(const SacConfig& sac);
+
+/// Where task presets (tasks/<task>.yaml) are read from: $NTK_SAC_CONFIG_DIR, the source tree's
+/// config/ or the installed one.
+std::string config_directory();
 
 /// YAML of every setting, each with its help as a comment (config.yaml of a run), and back. Unknown
 /// keys and bad values are errors naming the key and its line.

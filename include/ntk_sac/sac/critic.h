@@ -7,6 +7,9 @@
 //   obs_dim, action_dim   integers as text, e.g. "5", "1"
 //   hidden                widths, e.g. "1024,1024"
 //   activation            "relu" or "tanh"
+//   features              "lff" or "rff" for Fourier-feature critics (FFN); absent: "none"
+//   fourier_width         features of each head's Fourier layer (with features lff or rff)
+//   fourier_scale         the scale W was drawn with (with features lff or rff)
 //   format                "ntk_sac.double_q_critic" (written; not required on load)
 // plus any extra keys the writer adds (task, provenance).
 #pragma once
@@ -28,12 +31,17 @@ struct CriticSpec {
   int action_dim = 0;
   std::vector<int> hidden{1024, 1024};
   nn::ActivationKind activation = nn::ActivationKind::kReLU;
+  /// Fourier features on concat(obs, action) before the hidden layers (FFN); off by default.
+  nn::FourierSpec features{};
 
-  nn::MlpSpec mlp() const;       ///< one head: obs_dim + action_dim -> hidden -> 1
-  std::string describe() const;  ///< "obs 5, action 1, hidden 256,256, relu"
+  nn::MlpSpec mlp() const;  ///< one head: obs_dim + action_dim -> [features] -> hidden -> 1
+  /// "obs 5, action 1, hidden 256,256, relu" (with ", lff 240" after the action for FFN)
+  std::string describe() const;
+  /// The architecture: the Fourier scale only draws the initial W, so it is not compared.
   bool operator==(const CriticSpec& o) const {
     return obs_dim == o.obs_dim && action_dim == o.action_dim && hidden == o.hidden &&
-           activation == o.activation;
+           activation == o.activation && features.kind == o.features.kind &&
+           (!features.enabled() || features.width == o.features.width);
   }
   bool operator!=(const CriticSpec& o) const { return !(*this == o); }
 };

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,15 @@ const std::vector<Setting>& train_settings();
 /// The setting called `name` (or its alias; dashes count as underscores); throws
 /// std::invalid_argument naming it and listing the settings.
 const Setting& find_setting(const std::string& name);
+
+/// FFN's Fourier-feature scale for `task`: `fourier: {scale: ...}` in config/tasks/<task>.yaml
+/// (config_directory()), if the file has one; std::invalid_argument naming a file that cannot be
+/// read or holds a bad scale.
+std::optional<double> fourier_scale_preset(const std::string& task);
+/// Replaces the scales that are auto and used: fourier_scale by the task's preset (an
+/// invalid_argument naming the task when it has none), actor_fourier_scale by fourier_scale. A
+/// training run does it before building its agent, a study for each of its runs.
+void resolve_fourier_scales(TrainConfig& config);
 
 /// The settings as a markdown table (docs/settings.md): name, CLI option, default, help.
 std::string settings_markdown();
