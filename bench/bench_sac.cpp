@@ -18,9 +18,15 @@ namespace {
 constexpr int kObs = 24, kAct = 6;
 
 struct Fixture {
-  Fixture(int hidden, int batch, bool parallel) {
+  // fourier: FFN's walker_run networks, LFF first layers of 40 features per input (critic 1200 on
+  // obs + action, actor 960 on obs), scale 1e-3.
+  Fixture(int hidden, int batch, bool parallel, bool fourier = false) {
     SacConfig c;
     c.hidden = {hidden, hidden};
+    if (fourier) {
+      c.critic_features = c.actor_features = nn::FeatureKind::kLff;
+      c.fourier_scale = c.actor_fourier_scale = 1e-3;
+    }
     c.batch_size = batch;
     c.replay_capacity = 20000;
     c.num_seed_steps = 0;
@@ -81,6 +87,17 @@ void BM_Update(benchmark::State& state) {
   Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0);
   std::int64_t t = 0;
   for (int i = 0; i < 3; ++i) f.step(t++);  // warm-up: buffers sized
+  const HotLoopCounts before;
+  for (auto _ : state) f.step(t++);
+  report_hot_loop(state, before);
+}
+
+// BM_Update with FFN's Fourier-feature critic and actor (bench/compare_pytorch_fourier.sh).
+void BM_UpdateFourier(benchmark::State& state) {
+  nn::set_num_threads(int(state.range(2)));
+  Fixture f(int(state.range(0)), int(state.range(1)), state.range(3) != 0, true);
+  std::int64_t t = 0;
+  for (int i = 0; i < 3; ++i) f.step(t++);
   const HotLoopCounts before;
   for (auto _ : state) f.step(t++);
   report_hot_loop(state, before);
@@ -163,6 +180,14 @@ void shapes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Update)->Apply(shapes);
 BENCHMARK(BM_UpdateSampled)->Apply(shapes);
+BENCHMARK(BM_UpdateFourier)
+    ->Args({1024, 1024, 2, 1})
+    ->Args({1024, 1024, 1, 0})
+    ->ArgNames({"hidden", "batch", "threads", "parallel"})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true)
+    ->UseRealTime();
 BENCHMARK(BM_CriticGradients)->Apply(shapes);
 BENCHMARK(BM_ActorGradients)->Apply(shapes);
 BENCHMARK(BM_TargetUpdate)

@@ -7,8 +7,12 @@ the actor's sample at s' through the target critic, MSE of both heads, Adam), th
 temperature updates (Adam), and the soft target update (tau 0.005). pytorch_sac's defaults:
 hidden depth 2, learning rates 1e-4, Adam betas (0.9, 0.999), initial temperature 0.1, discount
 0.99, target entropy -|A|, log std bounds (-5, 2), orthogonal initialisation.
+With --fourier, the critic heads and the actor start with learned Fourier features as FFN's
+(Yang, Ajay and Agrawal, ICLR 2022; geyang/ffn): sin(pi (W x + c)) with 40 features per input
+(walker: 1200 for the critic, 960 for the actor) before the two hidden layers.
 Prints one line: "... SAC step median X ms (critic C, actor+alpha A, target T)".
 Usage: bench/pytorch_sac_update.py [--hidden 1024] [--batch 1024] [--threads 2] [--steps 30]
+       [--fourier]
 Needs Debian's python3-torch.
 """
 import argparse
@@ -34,10 +38,31 @@ def mlp(inputs, hidden, outputs, depth=2):
     return net
 
 
-class Critic(torch.nn.Module):
-    def __init__(self, obs, act, hidden):
+class LFF(torch.nn.Module):
+    """Learned Fourier features: sin(pi (W x + c)), W ~ N(0, (scale / inputs)^2), c ~ U(-1, 1)."""
+
+    def __init__(self, inputs, features, scale=1e-3):
         super().__init__()
-        self.q1, self.q2 = mlp(obs + act, hidden, 1), mlp(obs + act, hidden, 1)
+        self.linear = torch.nn.Linear(inputs, features)
+        torch.nn.init.normal_(self.linear.weight, 0.0, scale / inputs)
+        torch.nn.init.uniform_(self.linear.bias, -1.0, 1.0)
+
+    def forward(self, x):
+        return torch.sin(math.pi * self.linear(x))
+
+
+def head(inputs, hidden, outputs, fourier):
+    """An MLP, or FFN's LFF (40 features per input) followed by the MLP."""
+    if not fourier:
+        return mlp(inputs, hidden, outputs)
+    return torch.nn.Sequential(LFF(inputs, 40 * inputs), mlp(40 * inputs, hidden, outputs))
+
+
+class Critic(torch.nn.Module):
+    def __init__(self, obs, act, hidden, fourier=False):
+        super().__init__()
+        self.q1 = head(obs + act, hidden, 1, fourier)
+        self.q2 = head(obs + act, hidden, 1, fourier)
 
     def forward(self, o, a):
         x = torch.cat([o, a], dim=-1)
@@ -68,9 +93,9 @@ class Tanh(pyd.transforms.Transform):
 
 
 class Actor(torch.nn.Module):
-    def __init__(self, obs, act, hidden, log_std_bounds=(-5.0, 2.0)):
+    def __init__(self, obs, act, hidden, log_std_bounds=(-5.0, 2.0), fourier=False):
         super().__init__()
-        self.trunk, self.bounds = mlp(obs, hidden, 2 * act), log_std_bounds
+        self.trunk, self.bounds = head(obs, hidden, 2 * act, fourier), log_std_bounds
 
     def forward(self, o):
         mu, log_std = self.trunk(o).chunk(2, dim=-1)
@@ -88,11 +113,14 @@ def main():
     p.add_argument("--warmup", type=int, default=5)
     p.add_argument("--obs", type=int, default=24)
     p.add_argument("--act", type=int, default=6)
+    p.add_argument("--fourier", action="store_true", help="FFN's LFF first layers")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(1)
     O, A, H, B = args.obs, args.act, args.hidden, args.batch
-    critic, target, actor = Critic(O, A, H), Critic(O, A, H), Actor(O, A, H)
+    fourier = args.fourier
+    critic, target = Critic(O, A, H, fourier), Critic(O, A, H, fourier)
+    actor = Actor(O, A, H, fourier=fourier)
     target.load_state_dict(critic.state_dict())
     log_alpha = torch.tensor(math.log(0.1), requires_grad=True)
     adam = dict(lr=1e-4, betas=(0.9, 0.999))
@@ -147,7 +175,8 @@ def main():
             for k, v in (("critic", c), ("actor+alpha", a), ("target", t), ("total", c + a + t)):
                 times[k].append(v)
     med = {k: statistics.median(v) for k, v in times.items()}
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), hidden {H}, batch {B}: "
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), hidden {H}, batch {B}"
+          f"{', LFF ' + str(40 * (O + A)) + '/' + str(40 * O) if fourier else ''}: "
           f"SAC step median {med['total']:.2f} ms (critic {med['critic']:.2f}, "
           f"actor+alpha {med['actor+alpha']:.2f}, target {med['target']:.2f})")
 
