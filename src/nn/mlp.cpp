@@ -49,6 +49,11 @@ std::uint64_t mlp_parameters(const MlpSpec& spec) {
   std::uint64_t total = 0;
   auto add = [&](std::uint64_t n) { total = n > UINT64_MAX - total ? UINT64_MAX : total + n; };
   std::uint64_t in = std::uint64_t(std::max(spec.input_dim, 0));
+  if (spec.fourier.enabled()) {
+    const auto w = std::uint64_t(std::max(spec.fourier.width, 0));
+    add((in + 1) * w);
+    in = w;
+  }
   for (int width : spec.hidden) {
     const auto w = std::uint64_t(std::max(width, 0));
     add((in + 1) * w + (spec.layer_norm ? 2 * w : 0));
@@ -86,20 +91,34 @@ void check_mlp_spec(const MlpSpec& spec) {
 template <typename T>
 Network<T> make_mlp(const MlpSpec& spec) {
   check_mlp_spec(spec);
+  // All layers first, then one allocation of the parameter buffer (Network::add of a list).
   std::vector<std::unique_ptr<Layer<T>>> layers;
+  std::vector<std::string> names;
   int in = spec.input_dim;
+  if (spec.fourier.enabled()) {
+    layers.push_back(std::make_unique<FourierFeatures<T>>(
+        in, spec.fourier.width, spec.fourier.scale, spec.fourier.kind == FeatureKind::kRff));
+    names.push_back("fourier");
+    in = spec.fourier.width;
+  }
+  // The MLP's layers are numbered from 0 after the Fourier features, as FFN's Q1 and trunk.
+  const std::size_t first = layers.size();
+  auto add = [&](auto layer) {
+    names.push_back(std::to_string(layers.size() - first));
+    layers.push_back(std::move(layer));
+  };
   for (int width : spec.hidden) {
-    layers.push_back(std::make_unique<Linear<T>>(in, width));
-    if (spec.layer_norm) layers.push_back(std::make_unique<LayerNorm<T>>(width));
+    add(std::make_unique<Linear<T>>(in, width));
+    if (spec.layer_norm) add(std::make_unique<LayerNorm<T>>(width));
     if (spec.activation == ActivationKind::kReLU)
-      layers.push_back(std::make_unique<ReLU<T>>(width));
+      add(std::make_unique<ReLU<T>>(width));
     else
-      layers.push_back(std::make_unique<Tanh<T>>(width));
+      add(std::make_unique<Tanh<T>>(width));
     in = width;
   }
-  layers.push_back(std::make_unique<Linear<T>>(in, spec.output_dim));
+  add(std::make_unique<Linear<T>>(in, spec.output_dim));
   Network<T> net;
-  net.add(std::move(layers));
+  net.add(std::move(layers), std::move(names));
   return net;
 }
 
