@@ -33,11 +33,11 @@ declare -A sources=(
   [config]="src/pretrain/pretrainer.cpp src/sac/settings.cpp src/nn/files.cpp"
   [study]="src/study/study.cpp src/nn/files.cpp")
 declare -A libraries=(
-  [safetensors]="-lntk_sac_sac -lntk_sac_nn"
-  [bag]="-lntk_sac_pretrain -lntk_sac_sac -lntk_sac_tasks -lntk_sac_nn -lrosbag_storage
+  [safetensors]="-lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support"
+  [bag]="-lntk_sac_pretrain -lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support -lrosbag_storage
          -lroscpp_serialization -lrostime -lcpp_common -lconsole_bridge"
-  [config]="-lntk_sac_pretrain -lntk_sac_sac -lntk_sac_tasks -lntk_sac_nn -lyaml-cpp"
-  [study]="-lntk_sac_study -lntk_sac_sac -lntk_sac_tasks -lntk_sac_nn -lyaml-cpp")
+  [config]="-lntk_sac_pretrain -lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support -lyaml-cpp"
+  [study]="-lntk_sac_study -lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support -lyaml-cpp")
 targets=(safetensors bag config study)
 
 jobs=${NTK_SAC_JOBS:-$(nproc)}
