@@ -140,7 +140,103 @@ void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
   }
 }
 
+template <typename T>
+ConvTranspose2d<T>::ConvTranspose2d(ImageShape input, int out_channels, int kernel, int stride,
+                                    int output_padding)
+    : in_(input), kernel_(kernel), stride_(stride), output_padding_(output_padding) {
+  if (input.size() < 1 || out_channels < 1 || kernel < 1 || stride < 1 || output_padding < 0 ||
+      output_padding >= stride)
+    throw std::invalid_argument(
+        "ConvTranspose2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
+        " kernel, stride " + std::to_string(stride) + ", output padding " +
+        std::to_string(output_padding) + " (must be below the stride), " +
+        std::to_string(out_channels) + " filters on an image of " + std::to_string(input.channels) +
+        "x" + std::to_string(input.height) + "x" + std::to_string(input.width));
+  out_ = {out_channels, (input.height - 1) * stride + kernel + output_padding,
+          (input.width - 1) * stride + kernel + output_padding};
+}
+
+template <typename T>
+void ConvTranspose2d<T>::bind(T* params, T* grads) {
+  const std::size_t weights = std::size_t(in_.channels) * taps();
+  w_ = params;
+  b_ = params + weights;
+  dw_ = grads;
+  db_ = grads + weights;
+}
+
+template <typename T>
+void ConvTranspose2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
+  if (scheme == Init::kOrthogonal) {
+    orthogonal_(MatrixMap<T>(w_, in_.channels, taps()), rng);
+    VectorMap<T>(b_, out_.channels).setZero();
+  } else {
+    const double bound = 1.0 / std::sqrt(double(taps()));
+    uniform_(w_, std::size_t(in_.channels) * taps(), -bound, bound, rng);
+    uniform_(b_, std::size_t(out_.channels), -bound, bound, rng);
+  }
+}
+
+// Row (c, i, j) of taps_ holds, for every input pixel (h, w), what reaches output pixel
+// (h stride + i, w stride + j) of channel c through kernel tap (i, j).
+template <typename T>
+void ConvTranspose2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  const int p = pixels(), plane = out_.height * out_.width;
+  taps_.resize(taps(), p);
+  for (Eigen::Index b = 0; b < in.rows(); ++b) {
+    // taps = W^T x, W [in, out k^2], x [in, pixels]
+    gemm<T>(true, false, taps(), p, in_.channels, T(1), w_, taps(), in.row(b).data(), p, T(0),
+            taps_.data(), p);
+    T* image = out.row(b).data();
+    for (int c = 0; c < out_.channels; ++c)
+      std::fill(image + c * plane, image + (c + 1) * plane, b_[c]);
+    for (int r = 0; r < taps(); ++r) {
+      const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
+      const T* src = taps_.row(r).data();
+      for (int h = 0; h < in_.height; ++h, src += in_.width) {
+        T* dst = image + c * plane + (h * stride_ + i) * out_.width + j;
+        for (int w = 0; w < in_.width; ++w) dst[w * stride_] += src[w];
+      }
+    }
+  }
+}
+
+template <typename T>
+void ConvTranspose2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/,
+                                  const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
+                                  bool accumulate) {
+  const int p = pixels(), plane = out_.height * out_.width;
+  taps_.resize(taps(), p);
+  VectorMap<T> db(db_, out_.channels);
+  if (param_grads && !accumulate) {
+    MatrixMap<T>(dw_, in_.channels, taps()).setZero();
+    db.setZero();
+  }
+  for (Eigen::Index b = 0; b < in.rows(); ++b) {
+    const T* image = grad_out.row(b).data();
+    for (int r = 0; r < taps(); ++r) {  // the convolution's lowering of dL/d(out)
+      const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
+      T* dst = taps_.row(r).data();
+      for (int h = 0; h < in_.height; ++h, dst += in_.width) {
+        const T* src = image + c * plane + (h * stride_ + i) * out_.width + j;
+        for (int w = 0; w < in_.width; ++w) dst[w] = src[w * stride_];
+      }
+    }
+    if (param_grads) {
+      // dW += x d(taps)^T, db += sums of dL/d(out) per channel
+      gemm<T>(false, true, in_.channels, taps(), p, T(1), in.row(b).data(), p, taps_.data(), p,
+              T(1), dw_, taps());
+      db += ConstMatrixMap<T>(image, out_.channels, plane).rowwise().sum();
+    }
+    if (grad_in)  // dx = W d(taps)
+      gemm<T>(false, false, in_.channels, p, taps(), T(1), w_, taps(), taps_.data(), p, T(0),
+              grad_in->row(b).data(), p);
+  }
+}
+
 template class Conv2d<float>;
 template class Conv2d<double>;
+template class ConvTranspose2d<float>;
+template class ConvTranspose2d<double>;
 
 }  // namespace ntk_sac::nn

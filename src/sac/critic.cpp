@@ -54,6 +54,11 @@ std::map<std::string, std::string> critic_metadata(const CriticSpec& spec) {
 }
 
 CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
+  const auto format = st.metadata.find("format");
+  if (format != st.metadata.end() && format->second == "ntk_sac.pixel_sac_agent")
+    throw nn::CheckpointError(st.source + ": a pixel SAC agent (frame_stack " +
+                              st.meta("frame_stack") + ", image_size " + st.meta("image_size") +
+                              "), not a state critic: a state task needs one of obs_dim floats");
   CriticSpec spec;
   auto integer = [&](const char* key) {
     const std::string& text = st.meta(key);

@@ -1,5 +1,7 @@
 #include "ntk_sac/sac/squashed_gaussian.h"
 
+#include <algorithm>
+
 namespace ntk_sac::sac {
 
 template <typename T>
@@ -17,11 +19,18 @@ void SquashedGaussian<T>::sample(const nn::Matrix<T>& actor_out, const nn::Matri
   const T log_sqrt_2pi = T(0.5 * std::log(2 * M_PI));
   const auto two_u = T(2) * u.array();
   const auto softplus_m2u = (-two_u).max(T(0)) + (-two_u.abs()).exp().log1p();
+  const auto gaussian = T(-0.5) * eps.array().square() - log_std.array() - log_sqrt_2pi;
+  if (squash_epsilon > 0) {
+    // Scalar: GCC 12 warns falsely inside the AVX-512 intrinsics of Eigen's vectorised log here.
+    log_prob = gaussian.matrix().rowwise().sum();
+    for (Eigen::Index r = 0; r < action.rows(); ++r)
+      for (Eigen::Index c = 0; c < a; ++c)
+        log_prob[r] -=
+            std::log(std::max(T(1) - action(r, c) * action(r, c), T(0)) + squash_epsilon);
+    return;
+  }
   const auto log_det = T(2) * (T(M_LN2) - u.array() - softplus_m2u);
-  log_prob = (T(-0.5) * eps.array().square() - log_std.array() - log_sqrt_2pi - log_det)
-                 .matrix()
-                 .rowwise()
-                 .sum();
+  log_prob = (gaussian - log_det).matrix().rowwise().sum();
 }
 
 template <typename T>
@@ -33,9 +42,17 @@ void SquashedGaussian<T>::backward(const nn::Matrix<T>& grad_action,
   // u = mu + std eps, depends on mu not at all and on log_std as -1 per dimension.
   grad_actor_out.resize(action.rows(), 2 * a);
   auto g_u = grad_actor_out.leftCols(a);
-  g_u = (grad_action.array() * (T(1) - action.array().square()) +
-         (action.array().colwise() * grad_log_prob.array()) * T(2))
-            .matrix();
+  if (squash_epsilon > 0) {  // d(-log(relu(1 - a^2) + e))/du = 2 a (1 - a^2) / (relu(1 - a^2) + e)
+    for (Eigen::Index r = 0; r < action.rows(); ++r)
+      for (Eigen::Index c = 0; c < a; ++c) {
+        const T x = action(r, c), m = std::max(T(1) - x * x, T(0));
+        g_u(r, c) = grad_action(r, c) * (T(1) - x * x) +
+                    grad_log_prob[r] * T(2) * x * m / (m + squash_epsilon);
+      }
+  } else
+    g_u = (grad_action.array() * (T(1) - action.array().square()) +
+           (action.array().colwise() * grad_log_prob.array()) * T(2))
+              .matrix();
   grad_actor_out.rightCols(a) =
       ((g_u.array() * std_eps.array()).colwise() - grad_log_prob.array()) * half_range_ *
       (T(1) - tanh_raw.array().square());

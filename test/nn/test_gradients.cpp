@@ -170,6 +170,57 @@ TEST(Conv2d, MatchesTheDefinitionInPyTorchLayout) {
   EXPECT_THROW(Conv2d<double>(ImageShape{3, 2, 8}, 4, 3, 1), std::invalid_argument);
 }
 
+// out[o, s y + i, s x + j] += W[c, o, i, j] in[c, y, x] (+ b[o] everywhere), all (C, H, W); the
+// output padding adds rows and columns that only the bias reaches.
+TEST(ConvTranspose2d, MatchesTheDefinitionInPyTorchLayout) {
+  const ImageShape shape{3, 4, 5};
+  const int filters = 2, k = 3, s = 2, pad = 1;
+  Network<double> net;
+  net.add(std::make_unique<ConvTranspose2d<double>>(shape, filters, k, s, pad));
+  std::mt19937_64 rng(6);
+  net.initialize(Init::kPyTorchDefault, rng);
+  const MatrixD x = MatrixD::Random(2, shape.size());
+  const MatrixD y = net.forward(x);
+  const int oh = (4 - 1) * s + k + pad, ow = (5 - 1) * s + k + pad;
+  ASSERT_EQ(y.cols(), filters * oh * ow);
+  const double* w = net.parameters().data();
+  const double* bias = w + shape.channels * filters * k * k;
+  MatrixD expected(2, filters * oh * ow);
+  for (int b = 0; b < 2; ++b) {
+    for (int o = 0; o < filters; ++o)
+      for (int p = 0; p < oh * ow; ++p) expected(b, o * oh * ow + p) = bias[o];
+    for (int c = 0; c < shape.channels; ++c)
+      for (int r = 0; r < shape.height; ++r)
+        for (int q = 0; q < shape.width; ++q)
+          for (int o = 0; o < filters; ++o)
+            for (int i = 0; i < k; ++i)
+              for (int j = 0; j < k; ++j)
+                expected(b, (o * oh + s * r + i) * ow + s * q + j) +=
+                    w[((c * filters + o) * k + i) * k + j] *
+                    x(b, (c * shape.height + r) * shape.width + q);
+  }
+  EXPECT_LT((y - expected).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(net.named_parameters()[0].shape,
+            (std::vector<std::int64_t>{3, filters, k, k}));  // torch's [in, out, kh, kw]
+  EXPECT_THROW(ConvTranspose2d<double>(shape, 2, 3, 2, 2), std::invalid_argument);
+}
+
+// SAC-AE's decoder in miniature: Linear, ReLU, stride-1 and stride-2 transposed convolutions.
+TEST(Gradients, TransposedConvolutions) {
+  Network<double> net;
+  const ImageShape start{2, 3, 3};
+  net.add(std::make_unique<Linear<double>>(4, start.size()));
+  net.add(std::make_unique<ReLU<double>>(start.size()));
+  auto up1 = std::make_unique<ConvTranspose2d<double>>(start, 3, 3, 1);
+  auto up2 = std::make_unique<ConvTranspose2d<double>>(up1->output_shape(), 2, 3, 2, 1);
+  const int features = up1->out_features();
+  net.add(std::move(up1));
+  net.add(std::make_unique<Tanh<double>>(features));
+  net.add(std::move(up2));
+  EXPECT_EQ(net.out_features(), 2 * 12 * 12);  // 3 -> 5 -> (5 - 1) 2 + 3 + 1
+  check_gradients(net, 3, 1e-7);
+}
+
 TEST(Gradients, BackwardAccumulatesUntilZeroed) {
   auto net = make_mlp<double>({3, {4}, 1, ActivationKind::kReLU});
   std::mt19937_64 rng(1);

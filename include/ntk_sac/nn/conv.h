@@ -63,4 +63,42 @@ class Conv2d : public Layer<T> {
   Matrix<T> grad_patches_;  // [in * kernel^2, ...]
 };
 
+/// torch.nn.ConvTranspose2d(in, out, kernel, stride, output_padding=op) without padding: weight
+/// [in, out, kernel, kernel], bias [out]; output (H - 1) stride + kernel + op per side. The adjoint
+/// of a convolution: each image's input pixels spread through the kernel (one GEMM per image,
+/// then the taps are added into place), which is SAC-AE's pixel decoder's upsampling.
+template <typename T>
+class ConvTranspose2d : public Layer<T> {
+ public:
+  ConvTranspose2d(ImageShape input, int out_channels, int kernel, int stride,
+                  int output_padding = 0);
+  std::string type() const override { return "conv_transpose2d"; }
+  int in_features() const override { return in_.size(); }
+  int out_features() const override { return out_.size(); }
+  std::vector<ParameterShape> parameter_shapes() const override {
+    return {{"weight", {in_.channels, out_.channels, kernel_, kernel_}}, {"bias", {out_.channels}}};
+  }
+  void bind(T* params, T* grads) override;
+  /// kPyTorchDefault: U(+-1/sqrt(out * kernel^2)) as torch.nn.ConvTranspose2d (its fan_in is
+  /// weight.size(1) * kernel^2). kOrthogonal: an orthogonal [in, out * kernel^2] weight, zero bias.
+  void initialize(Init scheme, std::mt19937_64& rng) override;
+  void forward(const Matrix<T>& in, Matrix<T>& out) override;
+  void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
+                Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
+  std::unique_ptr<Layer<T>> clone() const override {
+    return std::make_unique<ConvTranspose2d>(in_, out_.channels, kernel_, stride_, output_padding_);
+  }
+
+  ImageShape input_shape() const { return in_; }
+  ImageShape output_shape() const { return out_; }
+
+ private:
+  int taps() const { return out_.channels * kernel_ * kernel_; }
+  int pixels() const { return in_.height * in_.width; }
+  ImageShape in_, out_;
+  int kernel_, stride_, output_padding_;
+  T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
+  Matrix<T> taps_;  // [out * kernel^2, input pixels]: one image's taps, or their gradient
+};
+
 }  // namespace ntk_sac::nn

@@ -36,6 +36,9 @@ class SquashedGaussian {
   void backward(const nn::Matrix<T>& grad_action, const nn::Vector<T>& grad_log_prob,
                 nn::Matrix<T>& grad_actor_out) const;
 
+  /// 0: log(1 - tanh(u)^2) exactly (pytorch_sac). > 0: pytorch_sac_ae's log(relu(1 - a^2) + this),
+  /// with a = tanh(u) (1e-6 there).
+  T squash_epsilon = 0;
   nn::Matrix<T> tanh_raw, log_std, std_eps, u, action;  // B x A each (std_eps = std * eps)
   nn::Vector<T> log_prob;                               // B, summed over action dimensions
 
