@@ -9,7 +9,9 @@
 #include "commands.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/sac/pixel_agent.h"
 #include "ntk_sac/support/allocation_counter.h"
+#include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
 namespace {
@@ -105,6 +107,54 @@ void bench_mlp(int hidden, int depth, int batch, int in, int threads, int reps, 
       static_cast<unsigned long long>(t.allocations));
 }
 
+// One SAC+AE update (critic + encoder, actor and alpha on even steps, targets, decoder) at
+// pytorch_sac_ae's sizes, on a replay of constant frames (the cost does not depend on them).
+void bench_pixel_update(bool decoder, int threads, int reps) {
+  nn::set_num_threads(threads);
+  sac::PixelSacConfig config;
+  config.decoder = decoder;
+  config.replay_capacity = 300;
+  config.init_steps = 0;
+  sac::PixelSacAgent agent(1, config, 1);
+  std::vector<std::uint8_t> frame(std::size_t(config.frame().size()), 100);
+  const float action = 0.5f;
+  agent.replay().begin_episode(frame.data());
+  for (int t = 0; t < 200; ++t) agent.replay().add(&action, 1.f, 1.f, frame.data());
+  std::int64_t step = 0;
+  const auto t = time_it([&] { agent.update(step++); }, 2, reps);
+  std::printf(
+      "pixel SAC update  batch %d  %s  threads %d: median %8.1f ms  min %8.1f ms  allocations in "
+      "timed loop: %llu\n",
+      config.batch_size, decoder ? "SAC+AE (decoder)" : "decoder none", threads, t.median_ms,
+      t.min_ms, static_cast<unsigned long long>(t.allocations));
+}
+
+// Stepping with `repeat` physics steps per agent step, then rendering the task's camera once.
+void bench_env_render(const std::string& task_name, int repeat, int frames) {
+  auto task = tasks::make_task(task_name);
+  task->reset(1);
+  task->render(84, 84);  // creates the GL context outside the timing
+  Eigen::VectorXf action = Eigen::VectorXf::Zero(task->spec().action_dim);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<float> u(-1, 1);
+  const auto t0 = std::chrono::steady_clock::now();
+  double render_s = 0;
+  for (int f = 0; f < frames; ++f) {
+    for (int r = 0; r < repeat; ++r) {
+      for (int i = 0; i < action.size(); ++i) action[i] = u(rng);
+      if (task->step(action).episode_over()) task->reset();
+    }
+    const auto r0 = std::chrono::steady_clock::now();
+    task->render(84, 84);
+    render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf(
+      "%s  action repeat %d  84x84: %.0f agent steps (frames) per second, %.0f control steps "
+      "per second, rendering %.2f ms a frame\n",
+      task_name.c_str(), repeat, frames / s, frames * repeat / s, 1e3 * render_s / frames);
+}
+
 }  // namespace
 
 void add_bench_commands(CLI::App& app) {
@@ -131,6 +181,23 @@ void add_bench_commands(CLI::App& app) {
     bench_mlp(1024, 2, 1024, 30, 2, reps, p2);
     bench_mlp(1024, 2, 1024, 30, 1, reps, p1);
     bench_mlp(256, 2, 256, 30, 1, reps, p1);
+  });
+
+  auto* pixels_cmd = bench->add_subcommand(
+      "pixels",
+      "SAC+AE update time at batch 128 (84x84, frame stack 3), and env + render frames/s");
+  static int pixel_reps = 5;
+  static std::string pixel_task = "cartpole_swingup";
+  static int pixel_repeat = 8;
+  pixels_cmd->add_option("--reps", pixel_reps, "timed updates")->check(CLI::PositiveNumber);
+  pixels_cmd->add_option("--task", pixel_task, "task rendered");
+  pixels_cmd->add_option("--action-repeat", pixel_repeat, "control steps per frame")
+      ->check(CLI::PositiveNumber);
+  pixels_cmd->callback([] {
+    std::printf("gemm backend: %s\n", nn::blas_backend().c_str());
+    bench_env_render(pixel_task, pixel_repeat, 200);
+    bench_pixel_update(true, 2, pixel_reps);
+    bench_pixel_update(false, 2, pixel_reps);
   });
 }
 

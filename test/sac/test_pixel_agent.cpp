@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/critic.h"
 #include "ntk_sac/sac/pixel_agent.h"
 #include "ntk_sac/support/allocation_counter.h"
@@ -302,9 +303,15 @@ TEST(PixelSacAgent, BadSettingsAreNamed) {
       std::invalid_argument);
 }
 
+// At SAC-AE's sizes (84x84 frame stacks of 3, batch 128): OpenBLAS's kernels for tiny products
+// allocate on their own, so the tiny encoder above would measure OpenBLAS rather than the agent.
 TEST(PixelSacAgent, UpdatesAllocateNothingAfterWarmUp) {
-  PixelSacAgent agent(kAct, tiny_config(), 13);
-  std::vector<std::uint8_t> frame(std::size_t(tiny_config().frame().size()), 7);
+  PixelSacConfig c;
+  c.replay_capacity = 64;
+  c.init_steps = 0;
+  PixelSacAgent agent(kAct, c, 13);
+  nn::set_num_threads(2);
+  std::vector<std::uint8_t> frame(std::size_t(c.frame().size()), 7);
   const float action[kAct] = {0.1f, -0.2f};
   agent.replay().begin_episode(frame.data());
   for (int t = 0; t < 20; ++t) {
@@ -312,18 +319,20 @@ TEST(PixelSacAgent, UpdatesAllocateNothingAfterWarmUp) {
     agent.replay().add(action, 0.5f, 1.f, frame.data());
   }
   std::vector<float> obs(std::size_t(agent.observation_size()), 0.5f), a(kAct);
-  for (int step = 0; step < 2; ++step) {  // both parities: actor updates every second step
-    ASSERT_TRUE(agent.update(step));
+  PixelUpdateStats stats;
+  for (int step = 0; step < 3; ++step) {  // both parities: the actor updates every second step
+    ASSERT_TRUE(agent.update(step, &stats));
     agent.act(obs.data(), false, a.data());
     agent.act(obs.data(), true, a.data());
   }
   const auto count = support::allocations_during([&] {
-    for (int step = 2; step < 6; ++step) {
-      agent.update(step);
+    for (int step = 3; step < 5; ++step) {
+      agent.update(step, &stats);
       agent.act(obs.data(), false, a.data());
     }
   });
   EXPECT_EQ(count, 0u);
+  EXPECT_TRUE(std::isfinite(stats.critic_loss) && std::isfinite(stats.reconstruction_loss));
 }
 
 }  // namespace
