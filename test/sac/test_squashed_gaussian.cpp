@@ -3,6 +3,7 @@
 // against finite differences.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -94,7 +95,9 @@ TEST(SquashedGaussian, DensityIntegratesToOne) {
 }
 
 // Reparameterised gradient of L = sum(w . a) + sum(c . logpi) with respect to [mu | raw].
-TEST(SquashedGaussian, BackwardMatchesFiniteDifferences) {
+// Both squash corrections: pytorch_sac's exact one (0) and pytorch_sac_ae's log(relu(1 - a^2) +
+// 1e-6).
+void check_backward(double squash_epsilon) {
   const int b = 4, a = 3;
   std::mt19937_64 rng(5);
   std::normal_distribution<double> n01;
@@ -106,10 +109,12 @@ TEST(SquashedGaussian, BackwardMatchesFiniteDifferences) {
   for (int i = 0; i < b; ++i) c[i] = n01(rng);
   auto loss = [&](const MatrixD& x) {
     SquashedGaussian<double> d;
+    d.squash_epsilon = squash_epsilon;
     d.sample(x, eps, -5.0, 2.0);
     return (d.action.array() * w.array()).sum() + d.log_prob.dot(c);
   };
   SquashedGaussian<double> dist;
+  dist.squash_epsilon = squash_epsilon;
   dist.sample(out, eps, -5.0, 2.0);
   MatrixD grad;
   dist.backward(w, c, grad);
@@ -120,6 +125,25 @@ TEST(SquashedGaussian, BackwardMatchesFiniteDifferences) {
     m.data()[i] -= h;
     const double fd = (loss(p) - loss(m)) / (2 * h);
     EXPECT_NEAR(grad.data()[i], fd, 1e-6 * (1 + std::abs(fd))) << "element " << i;
+  }
+}
+
+TEST(SquashedGaussian, BackwardMatchesFiniteDifferences) { check_backward(0); }
+TEST(SquashedGaussian, SacAeBackwardMatchesFiniteDifferences) { check_backward(1e-6); }
+
+TEST(SquashedGaussian, SacAeLogProbIsItsFormula) {
+  MatrixD out(2, 2), eps(2, 1);
+  out << 0.3, -0.7, 4.0, 1.5;  // the second |u| is large: 1 - a^2 falls below the 1e-6 floor
+  eps << 0.5, 2.0;
+  SquashedGaussian<double> d;
+  d.squash_epsilon = 1e-6;
+  d.sample(out, eps, -10.0, 2.0);
+  for (int i = 0; i < 2; ++i) {
+    const double log_std = -10 + 6 * (std::tanh(out(i, 1)) + 1);
+    const double a = std::tanh(out(i, 0) + std::exp(log_std) * eps(i, 0));
+    const double expected = -0.5 * eps(i, 0) * eps(i, 0) - log_std - 0.5 * std::log(2 * M_PI) -
+                            std::log(std::max(1 - a * a, 0.0) + 1e-6);
+    EXPECT_NEAR(d.log_prob[i], expected, 1e-9) << "row " << i;
   }
 }
 
