@@ -177,61 +177,76 @@ void ConvTranspose2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
   }
 }
 
-// Row (c, i, j) of taps_ holds, for every input pixel (h, w), what reaches output pixel
-// (h stride + i, w stride + j) of channel c through kernel tap (i, j).
+// Row (c, i, j) of a taps block holds, for every input pixel (h, w), what reaches output pixel
+// (h stride + i, w stride + j) of channel c through kernel tap (i, j). Images are independent, so
+// each thread takes a block of them with its own taps block (its products stay on that thread).
 template <typename T>
 void ConvTranspose2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
   const int p = pixels(), plane = out_.height * out_.width;
-  taps_.resize(taps(), p);
-  for (Eigen::Index b = 0; b < in.rows(); ++b) {
-    // taps = W^T x, W [in, out k^2], x [in, pixels]
-    gemm<T>(true, false, taps(), p, in_.channels, T(1), w_, taps(), in.row(b).data(), p, T(0),
-            taps_.data(), p);
-    T* image = out.row(b).data();
-    for (int c = 0; c < out_.channels; ++c)
-      std::fill(image + c * plane, image + (c + 1) * plane, b_[c]);
-    for (int r = 0; r < taps(); ++r) {
-      const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
-      const T* src = taps_.row(r).data();
-      for (int h = 0; h < in_.height; ++h, src += in_.width) {
-        T* dst = image + c * plane + (h * stride_ + i) * out_.width + j;
-        for (int w = 0; w < in_.width; ++w) dst[w * stride_] += src[w];
+  taps_.resize(Eigen::Index(num_threads()) * taps(), p);
+  parallel_blocks(in.rows(), 2, [&](std::int64_t first, std::int64_t count) {
+    T* block = taps_.data() + std::size_t(omp_get_thread_num()) * taps() * p;
+    for (Eigen::Index b = first; b < first + count; ++b) {
+      // taps = W^T x, W [in, out k^2], x [in, pixels]
+      gemm<T>(true, false, taps(), p, in_.channels, T(1), w_, taps(), in.row(b).data(), p, T(0),
+              block, p);
+      T* image = out.row(b).data();
+      for (int c = 0; c < out_.channels; ++c)
+        std::fill(image + c * plane, image + (c + 1) * plane, b_[c]);
+      for (int r = 0; r < taps(); ++r) {
+        const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
+        const T* src = block + std::size_t(r) * p;
+        for (int h = 0; h < in_.height; ++h, src += in_.width) {
+          T* dst = image + c * plane + (h * stride_ + i) * out_.width + j;
+          for (int w = 0; w < in_.width; ++w) dst[w * stride_] += src[w];
+        }
       }
     }
-  }
+  });
 }
 
 template <typename T>
 void ConvTranspose2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/,
                                   const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
                                   bool accumulate) {
-  const int p = pixels(), plane = out_.height * out_.width;
-  taps_.resize(taps(), p);
-  VectorMap<T> db(db_, out_.channels);
-  if (param_grads && !accumulate) {
-    MatrixMap<T>(dw_, in_.channels, taps()).setZero();
-    db.setZero();
-  }
-  for (Eigen::Index b = 0; b < in.rows(); ++b) {
-    const T* image = grad_out.row(b).data();
-    for (int r = 0; r < taps(); ++r) {  // the convolution's lowering of dL/d(out)
-      const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
-      T* dst = taps_.row(r).data();
-      for (int h = 0; h < in_.height; ++h, dst += in_.width) {
-        const T* src = image + c * plane + (h * stride_ + i) * out_.width + j;
-        for (int w = 0; w < in_.width; ++w) dst[w] = src[w * stride_];
+  const int p = pixels(), plane = out_.height * out_.width, threads = num_threads();
+  const Eigen::Index weights = Eigen::Index(in_.channels) * taps();
+  taps_.resize(Eigen::Index(threads) * taps(), p);
+  // Each thread's weight and bias gradients, summed into the buffer afterwards.
+  partial_grads_.resize(threads, weights + out_.channels);
+  if (param_grads) partial_grads_.setZero();
+  parallel_blocks(in.rows(), 2, [&](std::int64_t first, std::int64_t count) {
+    const int thread = omp_get_thread_num();
+    T* block = taps_.data() + std::size_t(thread) * taps() * p;
+    T* dw = partial_grads_.row(thread).data();
+    VectorMap<T> db(dw + weights, out_.channels);
+    for (Eigen::Index b = first; b < first + count; ++b) {
+      const T* image = grad_out.row(b).data();
+      for (int r = 0; r < taps(); ++r) {  // the convolution's lowering of dL/d(out)
+        const int c = r / (kernel_ * kernel_), i = r / kernel_ % kernel_, j = r % kernel_;
+        T* dst = block + std::size_t(r) * p;
+        for (int h = 0; h < in_.height; ++h, dst += in_.width) {
+          const T* src = image + c * plane + (h * stride_ + i) * out_.width + j;
+          for (int w = 0; w < in_.width; ++w) dst[w] = src[w * stride_];
+        }
       }
+      if (param_grads) {
+        // dW += x d(taps)^T, db += sums of dL/d(out) per channel
+        gemm<T>(false, true, in_.channels, taps(), p, T(1), in.row(b).data(), p, block, p, T(1), dw,
+                taps());
+        db += ConstMatrixMap<T>(image, out_.channels, plane).rowwise().sum();
+      }
+      if (grad_in)  // dx = W d(taps)
+        gemm<T>(false, false, in_.channels, p, taps(), T(1), w_, taps(), block, p, T(0),
+                grad_in->row(b).data(), p);
     }
-    if (param_grads) {
-      // dW += x d(taps)^T, db += sums of dL/d(out) per channel
-      gemm<T>(false, true, in_.channels, taps(), p, T(1), in.row(b).data(), p, taps_.data(), p,
-              T(1), dw_, taps());
-      db += ConstMatrixMap<T>(image, out_.channels, plane).rowwise().sum();
-    }
-    if (grad_in)  // dx = W d(taps)
-      gemm<T>(false, false, in_.channels, p, taps(), T(1), w_, taps(), taps_.data(), p, T(0),
-              grad_in->row(b).data(), p);
-  }
+  });
+  if (!param_grads) return;
+  VectorMap<T> grads(dw_, weights + out_.channels);  // db_ follows dw_ in the buffer
+  if (accumulate)
+    grads += partial_grads_.colwise().sum().transpose();
+  else
+    grads = partial_grads_.colwise().sum().transpose();
 }
 
 template class Conv2d<float>;

@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/conv.h"
 #include "ntk_sac/nn/encoder.h"
 #include "ntk_sac/nn/init.h"
@@ -219,6 +220,21 @@ TEST(Gradients, TransposedConvolutions) {
   net.add(std::move(up2));
   EXPECT_EQ(net.out_features(), 2 * 12 * 12);  // 3 -> 5 -> (5 - 1) 2 + 3 + 1
   check_gradients(net, 3, 1e-7);
+  // Images split among two threads, each with its own parameter-gradient partial sums.
+  const MatrixD x = MatrixD::Random(5, net.in_features()),
+                g = MatrixD::Random(5, net.out_features());
+  set_num_threads(1);
+  net.forward(x);
+  net.backward(g, true, true, false);
+  const MatrixD y1 = net.output(), dx1 = net.input_gradient();
+  const VectorD dw1 = net.gradients();
+  set_num_threads(2);
+  net.forward(x);
+  net.backward(g, true, true, false);
+  set_num_threads(1);
+  EXPECT_TRUE(net.output().isApprox(y1, 1e-14));
+  EXPECT_TRUE(net.input_gradient().isApprox(dx1, 1e-14));
+  EXPECT_TRUE(net.gradients().isApprox(dw1, 1e-12));
 }
 
 TEST(Gradients, BackwardAccumulatesUntilZeroed) {

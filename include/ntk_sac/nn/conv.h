@@ -66,7 +66,8 @@ class Conv2d : public Layer<T> {
 /// torch.nn.ConvTranspose2d(in, out, kernel, stride, output_padding=op) without padding: weight
 /// [in, out, kernel, kernel], bias [out]; output (H - 1) stride + kernel + op per side. The adjoint
 /// of a convolution: each image's input pixels spread through the kernel (one GEMM per image,
-/// then the taps are added into place), which is SAC-AE's pixel decoder's upsampling.
+/// then the taps are added into place; images split among the threads), which is SAC-AE's pixel
+/// decoder's upsampling.
 template <typename T>
 class ConvTranspose2d : public Layer<T> {
  public:
@@ -98,7 +99,8 @@ class ConvTranspose2d : public Layer<T> {
   ImageShape in_, out_;
   int kernel_, stride_, output_padding_;
   T *w_ = nullptr, *b_ = nullptr, *dw_ = nullptr, *db_ = nullptr;
-  Matrix<T> taps_;  // [out * kernel^2, input pixels]: one image's taps, or their gradient
+  Matrix<T> taps_;           // [threads * out * kernel^2, input pixels]: each thread's image's taps
+  Matrix<T> partial_grads_;  // [threads, weights + bias]: each thread's parameter gradients
 };
 
 }  // namespace ntk_sac::nn
