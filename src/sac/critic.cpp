@@ -79,6 +79,11 @@ std::string shape_text(const std::vector<std::int64_t>& shape) {
 }  // namespace
 
 CriticSpec critic_spec_from_metadata(const nn::SafeTensors& st) {
+  const auto format = st.metadata.find("format");
+  if (format != st.metadata.end() && format->second == "ntk_sac.pixel_sac_agent")
+    throw nn::CheckpointError(st.source + ": a pixel SAC agent (frame_stack " +
+                              st.meta("frame_stack") + ", image_size " + st.meta("image_size") +
+                              "), not a state critic: a state task needs one of obs_dim floats");
   CriticSpec spec;
   auto integer = [&](const char* key) {
     const std::string& text = st.meta(key);
