@@ -249,6 +249,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME load_pytorch_sac COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_load_pytorch_sac.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(load_pytorch_sac PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  # A pretrained critic into pytorch_sac's DoubleQCritic, its NTK against torch.autograd's
+  # (scripts/check_pytorch.py; skipped without python3-torch).
+  add_test(NAME check_pytorch COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_check_pytorch.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(check_pytorch PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
@@ -302,6 +307,7 @@ catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update
   scripts/pytorch_sac_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/ntk_sac_torch.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
 install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh scripts/build.sh
   scripts/experiment.sh scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
   scripts/slurm_study.sh

@@ -12,48 +12,15 @@ Needs Debian's python3-torch and python3-rosbag. Exits 1 if the two disagree.
 """
 import argparse
 import json
-import struct
+import os
 import subprocess
 import sys
 
 import rosbag
 import torch
-import torch.nn as nn
 
-
-def read_safetensors(path):
-    raw = open(path, "rb").read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n])
-    meta = header.pop("__metadata__", {})
-    data = raw[8 + n:]
-    dtypes = {"F32": torch.float32, "F64": torch.float64}
-    tensors = {}
-    for name, t in header.items():
-        begin, end = t["data_offsets"]
-        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
-                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
-    return tensors, meta
-
-
-def mlp(i, hidden, o, act):
-    mods, d = [], i
-    for h in hidden:
-        mods += [nn.Linear(d, h), nn.ReLU() if act == "relu" else nn.Tanh()]
-        d = h
-    mods.append(nn.Linear(d, o))
-    return nn.Sequential(*mods)
-
-
-class DoubleQCritic(nn.Module):  # pytorch_sac's, with the hidden widths as a list
-    def __init__(self, obs_dim, action_dim, hidden, act):
-        super().__init__()
-        self.Q1 = mlp(obs_dim + action_dim, hidden, 1, act)
-        self.Q2 = mlp(obs_dim + action_dim, hidden, 1, act)
-
-    def forward(self, obs, action):
-        oa = torch.cat([obs, action], dim=-1)
-        return self.Q1(oa), self.Q2(oa)
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))  # also through catkin's relay
+from ntk_sac_torch import DoubleQCritic, read_safetensors  # noqa: E402
 
 
 def main():
@@ -92,7 +59,7 @@ def main():
     off = (k.abs().sum() - k.diagonal().abs().sum()).item() / (n * (n - 1))
 
     out = subprocess.run([args.tool, "ntk", "--critic", args.critic, "--bag", args.bag,
-                          "--topic", args.topic, "--n", str(n), "--json"],
+                          "--topic", args.topic, "--n", str(n), "--shuffle", "-1", "--json"],
                          check=True, capture_output=True, text=True).stdout
     ours = json.loads(out)
     ours = ours[0] if isinstance(ours, list) else ours

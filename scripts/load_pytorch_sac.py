@@ -14,9 +14,8 @@ replay buffer it then runs --updates SAC updates (pytorch_sac's update()) and pr
 Needs Debian's python3-torch. Exit status: 0 loaded (and updated), 2 the file does not fit.
 """
 import argparse
-import json
 import math
-import struct
+import os
 import sys
 
 import torch
@@ -24,40 +23,8 @@ import torch.nn.functional as F
 from torch import distributions as pyd
 from torch import nn
 
-
-def read_safetensors(path):
-    raw = open(path, "rb").read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n])
-    meta = header.pop("__metadata__", {})
-    data = raw[8 + n:]
-    dtypes = {"F32": torch.float32, "F64": torch.float64}
-    tensors = {}
-    for name, t in header.items():
-        begin, end = t["data_offsets"]
-        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
-                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
-    return tensors, meta
-
-
-def mlp(inputs, hidden, outputs, activation):
-    layers, width = [], inputs
-    for h in hidden:
-        layers += [nn.Linear(width, h), nn.ReLU() if activation == "relu" else nn.Tanh()]
-        width = h
-    layers.append(nn.Linear(width, outputs))
-    return nn.Sequential(*layers)
-
-
-class DoubleQCritic(nn.Module):
-    def __init__(self, obs_dim, action_dim, hidden, activation):
-        super().__init__()
-        self.Q1 = mlp(obs_dim + action_dim, hidden, 1, activation)
-        self.Q2 = mlp(obs_dim + action_dim, hidden, 1, activation)
-
-    def forward(self, obs, action):
-        obs_action = torch.cat([obs, action], dim=-1)
-        return self.Q1(obs_action), self.Q2(obs_action)
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))  # also through catkin's relay
+from ntk_sac_torch import DoubleQCritic, mlp, read_safetensors  # noqa: E402
 
 
 class TanhTransform(pyd.transforms.Transform):

@@ -1,0 +1,48 @@
+"""ntk_sac's files and pytorch_sac's networks in PyTorch, shared by the scripts that check them.
+
+read_safetensors reads a safetensors file (docs/checkpoints.md) with json + torch only;
+DoubleQCritic is pytorch_sac's (agent/critic.py: two MLPs on concat(obs, action)), with the
+hidden widths as a list, so that an ntk_sac critic loads into it with strict=True.
+"""
+import json
+import struct
+
+import torch
+from torch import nn
+
+
+def read_safetensors(path):
+    """The tensors (name -> torch tensor) and the string metadata of a safetensors file."""
+    raw = open(path, "rb").read()
+    (n,) = struct.unpack("<Q", raw[:8])
+    header = json.loads(raw[8:8 + n])
+    meta = header.pop("__metadata__", {})
+    data = raw[8 + n:]
+    dtypes = {"F32": torch.float32, "F64": torch.float64}
+    tensors = {}
+    for name, t in header.items():
+        begin, end = t["data_offsets"]
+        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
+                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
+    return tensors, meta
+
+
+def mlp(inputs, hidden, outputs, activation):
+    """pytorch_sac's utils.mlp with a list of hidden widths: Linear, activation, ..., Linear."""
+    layers, width = [], inputs
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.ReLU() if activation == "relu" else nn.Tanh()]
+        width = h
+    layers.append(nn.Linear(width, outputs))
+    return nn.Sequential(*layers)
+
+
+class DoubleQCritic(nn.Module):
+    def __init__(self, obs_dim, action_dim, hidden, activation):
+        super().__init__()
+        self.Q1 = mlp(obs_dim + action_dim, hidden, 1, activation)
+        self.Q2 = mlp(obs_dim + action_dim, hidden, 1, activation)
+
+    def forward(self, obs, action):
+        obs_action = torch.cat([obs, action], dim=-1)
+        return self.Q1(obs_action), self.Q2(obs_action)
