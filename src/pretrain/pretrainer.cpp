@@ -153,10 +153,14 @@ nn::MatrixD saved_head_kernel(const CriticSpec& spec, const nn::Network<T>& head
   return ntk(net, probe);
 }
 
+// A kernel this many times larger than at the start is a diverged run, not a pretrained one: the
+// settings measured to condition the kernel grow its mean diagonal about 100 times at most.
+constexpr double kDivergedGrowth = 1e6;
+
 // What a stopped run's checkpoint holds, for its message.
 std::string kept(const PretrainConfig& cfg, int epoch) {
   if (cfg.out_path.empty()) return "nothing saved";
-  return cfg.out_path + " keeps epoch " + std::to_string(epoch - 1) + ", the last finite one";
+  return cfg.out_path + " keeps epoch " + std::to_string(epoch - 1) + ", the last one before";
 }
 
 std::string diverged_message(int head, int epoch, const std::string& where,
@@ -251,13 +255,21 @@ class Run {
       measure(prog, metrics, kernels);
       for (int h = 0; h < 2; ++h) {
         const auto& m = metrics[std::size_t(h)];
-        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
-        // Finite parameters whose NTK overflows: diverged just the same.
-        return stop(
-            PretrainResult::Status::kDiverged,
-            diverged_message(h, epoch,
-                             "in epoch " + std::to_string(epoch) + " (non-finite NTK on the probe)",
-                             cfg_));
+        const double growth = m.mean_diagonal / result_.before[std::size_t(h)].mean_diagonal;
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal) &&
+            !(growth > kDivergedGrowth))
+          continue;
+        // Finite parameters whose NTK overflows, or grows so far that the step size has blown
+        // the network up (ReLU units then die and J_SUR's gradient vanishes: nothing would flag
+        // it later): diverged just the same.
+        std::ostringstream why;
+        why << "in epoch " << epoch;
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal))
+          why << " (the NTK's mean diagonal on the probe grew " << growth << " times, over "
+              << kDivergedGrowth << ")";
+        else
+          why << " (non-finite NTK on the probe)";
+        return stop(PretrainResult::Status::kDiverged, diverged_message(h, epoch, why.str(), cfg_));
       }
       result_.after = metrics;
       result_.kernel_after = std::move(kernels);

@@ -380,6 +380,28 @@ TEST(Pretrain, DivergenceStopsAndKeepsTheLastFiniteEpoch) {
   fs::remove(out);
 }
 
+// A step size that blows the network up without overflowing (its kernel 10^30 times larger, its
+// ReLU units dead) is stopped as diverged, not returned as a pretrained critic.
+TEST(Pretrain, ExplodingKernelIsDiverged) {
+  const auto e = toy_experience(4, 40, 3);
+  int exploded = 0;
+  for (const double lr : {1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3}) {
+    auto cfg = small_config("");
+    cfg.lr = lr;
+    cfg.epochs = 10;
+    cfg.precision = Precision::kFloat;
+    const auto r = pretrain(e, cfg);
+    if (r.ok()) {
+      for (int h = 0; h < 2; ++h)
+        EXPECT_LE(r.after[h].mean_diagonal, 1e6 * r.before[h].mean_diagonal) << "lr " << lr;
+    } else {
+      EXPECT_EQ(r.status, PretrainResult::Status::kDiverged) << r.message;
+      exploded += r.message.find("grew") != std::string::npos;
+    }
+  }
+  EXPECT_GT(exploded, 0) << "no step size exploded the kernel without overflowing";
+}
+
 TEST(Pretrain, CancelAndBadInput) {
   const auto e = toy_experience(4, 40, 3);
   auto cfg = small_config("");
