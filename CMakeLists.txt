@@ -36,6 +36,9 @@ find_package(PNG REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+# oneDNN (libdnnl-dev): its CMake config demands OpenCL's development files, so found directly.
+find_library(DNNL_LIBRARY dnnl REQUIRED)
+find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.hpp REQUIRED)
 find_library(EGL_LIBRARY EGL REQUIRED)
 
 add_message_files(FILES
@@ -98,6 +101,8 @@ add_library(ntk_sac_nn ${nn_sources})
 ntk_sac_core_target(ntk_sac_nn)
 target_link_libraries(ntk_sac_nn PUBLIC ntk_sac_support OpenMP::OpenMP_CXX
   nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+target_include_directories(ntk_sac_nn SYSTEM PRIVATE ${DNNL_INCLUDE_DIR})
+target_link_libraries(ntk_sac_nn PRIVATE ${DNNL_LIBRARY})
 
 # Tasks: DeepMind Control tasks in MuJoCo 2.2, headless rendering.
 file(GLOB tasks_sources CONFIGURE_DEPENDS src/tasks/*.cpp)

@@ -28,6 +28,7 @@
   <depend>nlohmann-json-dev</depend>
   <depend>yaml-cpp</depend>
   <depend>libcli11-dev</depend>
+  <depend>libdnnl-dev</depend>
   <depend>libegl</depend>
 
   <build_depend>message_generation</build_depend>

@@ -16,6 +16,8 @@ packages=(
   # core library (libqhull-dev: Debian's mujoco CMake config names its include directory)
   libeigen3-dev libmujoco-dev libqhull-dev libegl-dev libegl-mesa0 libgl-dev libpng-dev nlohmann-json3-dev
   libcli11-dev libyaml-cpp-dev libopenblas0-openmp
+  # oneDNN: the convolutions' primitives
+  libdnnl-dev
   # tests and benchmarks (clang, libclang-rt-14-dev: the libFuzzer targets of scripts/fuzz.sh)
   libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
   # the order of a start-up's system calls (test/cli/early_sigint.py)

@@ -3,16 +3,48 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <type_traits>
 
+#include "conv_onednn.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/nn/init.h"
 
 namespace ntk_sac::nn {
+namespace {
+
+template <typename T>
+ConvBackend default_backend() {
+  return std::is_same_v<T, float> ? ConvBackend::kOneDnn : ConvBackend::kGemm;
+}
+
+void check_backend(const std::string& layer, ConvBackend backend, bool is_float,
+                   ActivationLayout in, ActivationLayout out) {
+  if (backend == ConvBackend::kOneDnn && !is_float)
+    throw std::invalid_argument(layer + ": the oneDNN backend is float only");
+  if (backend == ConvBackend::kGemm &&
+      (in == ActivationLayout::kBlocked || out == ActivationLayout::kBlocked))
+    throw std::invalid_argument(layer + ": blocked image layouts need the oneDNN backend");
+}
+
+void check_layout(const std::string& layer, const char* side, ActivationLayout layout,
+                  int channels) {
+  if (layout == ActivationLayout::kBlocked && channels % 16 != 0)
+    throw std::invalid_argument(layer + ": a blocked " + side +
+                                " needs a multiple of 16 channels, not " +
+                                std::to_string(channels));
+}
+
+}  // namespace
 
 template <typename T>
 Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
                   Eigen::Index chunk_elements)
-    : in_(input), kernel_(kernel), stride_(stride), chunk_elements_(chunk_elements) {
+    : in_(input),
+      kernel_(kernel),
+      stride_(stride),
+      chunk_elements_(chunk_elements),
+      backend_(default_backend<T>()) {
   if (input.channels < 1 || out_channels < 1 || kernel < 1 || stride < 1 || input.height < kernel ||
       input.width < kernel)
     throw std::invalid_argument("Conv2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
@@ -21,6 +53,40 @@ Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
                                 std::to_string(input.channels) + "x" +
                                 std::to_string(input.height) + "x" + std::to_string(input.width));
   out_ = {out_channels, (input.height - kernel) / stride + 1, (input.width - kernel) / stride + 1};
+}
+
+template <typename T>
+Conv2d<T>::~Conv2d() = default;
+
+template <typename T>
+void Conv2d<T>::set_backend(ConvBackend backend) {
+  check_backend("Conv2d", backend, std::is_same_v<T, float>, in_layout_, out_layout_);
+  backend_ = backend;
+  fast_.reset();
+}
+
+template <typename T>
+void Conv2d<T>::set_layouts(ActivationLayout input, ActivationLayout output) {
+  check_backend("Conv2d", backend_, std::is_same_v<T, float>, input, output);
+  check_layout("Conv2d", "input", input, in_.channels);
+  check_layout("Conv2d", "output", output, out_.channels);
+  in_layout_ = input;
+  out_layout_ = output;
+  fast_.reset();
+}
+
+template <typename T>
+detail::OneDnnConvolution& Conv2d<T>::fast() {
+  if (!fast_)
+    fast_ = std::make_unique<detail::OneDnnConvolution>(
+        detail::ConvGeometry{false, in_, out_, kernel_, stride_, in_layout_, out_layout_});
+  return *fast_;
+}
+
+template <typename T>
+std::string Conv2d<T>::implementations(int rows) {
+  if (backend_ != ConvBackend::kOneDnn) return "gemm (reference)";
+  return fast().implementations(rows);
 }
 
 template <typename T>
@@ -80,6 +146,12 @@ void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index coun
 
 template <typename T>
 void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().forward(int(in.rows()), in.data(), w_, b_, out.data());
+      return;
+    }
+  }
   const Eigen::Index chunk = chunk_images(), p = pixels();
   pixels_.resize(out_.channels, chunk * p);
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
@@ -97,6 +169,13 @@ void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 template <typename T>
 void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
                          Matrix<T>* grad_in, bool param_grads, bool accumulate) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().backward(int(in.rows()), in.data(), grad_out.data(), w_, param_grads ? dw_ : nullptr,
+                      db_, accumulate, grad_in ? grad_in->data() : nullptr);
+      return;
+    }
+  }
   const Eigen::Index chunk = chunk_images(), p = pixels();
   const int plane = in_.height * in_.width;
   pixels_.resize(out_.channels, chunk * p);
@@ -143,7 +222,11 @@ void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
 template <typename T>
 ConvTranspose2d<T>::ConvTranspose2d(ImageShape input, int out_channels, int kernel, int stride,
                                     int output_padding)
-    : in_(input), kernel_(kernel), stride_(stride), output_padding_(output_padding) {
+    : in_(input),
+      kernel_(kernel),
+      stride_(stride),
+      output_padding_(output_padding),
+      backend_(default_backend<T>()) {
   if (input.size() < 1 || out_channels < 1 || kernel < 1 || stride < 1 || output_padding < 0 ||
       output_padding >= stride)
     throw std::invalid_argument(
@@ -154,6 +237,40 @@ ConvTranspose2d<T>::ConvTranspose2d(ImageShape input, int out_channels, int kern
         "x" + std::to_string(input.height) + "x" + std::to_string(input.width));
   out_ = {out_channels, (input.height - 1) * stride + kernel + output_padding,
           (input.width - 1) * stride + kernel + output_padding};
+}
+
+template <typename T>
+ConvTranspose2d<T>::~ConvTranspose2d() = default;
+
+template <typename T>
+void ConvTranspose2d<T>::set_backend(ConvBackend backend) {
+  check_backend("ConvTranspose2d", backend, std::is_same_v<T, float>, in_layout_, out_layout_);
+  backend_ = backend;
+  fast_.reset();
+}
+
+template <typename T>
+void ConvTranspose2d<T>::set_layouts(ActivationLayout input, ActivationLayout output) {
+  check_backend("ConvTranspose2d", backend_, std::is_same_v<T, float>, input, output);
+  check_layout("ConvTranspose2d", "input", input, in_.channels);
+  check_layout("ConvTranspose2d", "output", output, out_.channels);
+  in_layout_ = input;
+  out_layout_ = output;
+  fast_.reset();
+}
+
+template <typename T>
+detail::OneDnnConvolution& ConvTranspose2d<T>::fast() {
+  if (!fast_)
+    fast_ = std::make_unique<detail::OneDnnConvolution>(
+        detail::ConvGeometry{true, in_, out_, kernel_, stride_, in_layout_, out_layout_});
+  return *fast_;
+}
+
+template <typename T>
+std::string ConvTranspose2d<T>::implementations(int rows) {
+  if (backend_ != ConvBackend::kOneDnn) return "gemm (reference)";
+  return fast().implementations(rows);
 }
 
 template <typename T>
@@ -182,6 +299,12 @@ void ConvTranspose2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
 // each thread takes a block of them with its own taps block (its products stay on that thread).
 template <typename T>
 void ConvTranspose2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().forward(int(in.rows()), in.data(), w_, b_, out.data());
+      return;
+    }
+  }
   const int p = pixels(), plane = out_.height * out_.width;
   taps_.resize(Eigen::Index(num_threads()) * taps(), p);
   parallel_blocks(in.rows(), 2, [&](std::int64_t first, std::int64_t count) {
@@ -209,6 +332,13 @@ template <typename T>
 void ConvTranspose2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/,
                                   const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
                                   bool accumulate) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().backward(int(in.rows()), in.data(), grad_out.data(), w_, param_grads ? dw_ : nullptr,
+                      db_, accumulate, grad_in ? grad_in->data() : nullptr);
+      return;
+    }
+  }
   const int p = pixels(), plane = out_.height * out_.width, threads = num_threads();
   const Eigen::Index weights = Eigen::Index(in_.channels) * taps();
   taps_.resize(Eigen::Index(threads) * taps(), p);
