@@ -8,6 +8,8 @@
 
 #include "commands.h"
 #include "ntk_sac/nn/blas.h"
+#include "ntk_sac/nn/conv.h"
+#include "ntk_sac/nn/encoder.h"
 #include "ntk_sac/nn/mlp.h"
 #include "ntk_sac/sac/pixel_agent.h"
 #include "ntk_sac/support/allocation_counter.h"
@@ -107,6 +109,43 @@ void bench_mlp(int hidden, int depth, int batch, int in, int threads, int reps, 
       static_cast<unsigned long long>(t.allocations));
 }
 
+// SAC-AE's encoder (4 convolutions -> fc 50 -> LayerNorm -> tanh) on a batch of 9x84x84 frame
+// stacks: forward, then backward with parameter gradients (no gradient of the frames).
+void bench_pixel_encoder(int batch, int threads, int reps, double peak) {
+  nn::set_num_threads(threads);
+  nn::PixelEncoderSpec spec;
+  spec.input = {9, 84, 84};
+  auto net = nn::make_pixel_encoder<float>(spec);
+  std::mt19937_64 rng(1);
+  net.initialize(nn::Init::kPyTorchDefault, rng);
+  nn::MatrixF x = nn::MatrixF::Random(batch, spec.input.size());
+  nn::MatrixF g = nn::MatrixF::Random(batch, spec.feature_dim);
+  const auto timing = time_it(
+      [&] {
+        net.forward(x);
+        net.backward(g, true, false, false);
+      },
+      2, reps);
+  // Forward 2 B out_size patch per convolution and 2 B in out for fc; backward twice that, but for
+  // the first convolution's unneeded input gradient.
+  double forward = 0, first = 0;
+  for (int i = 0; i < net.num_layers(); ++i) {
+    const auto* conv = dynamic_cast<const nn::Conv2d<float>*>(&net.layer(i));
+    const double f = conv ? 2.0 * batch * conv->out_features() * conv->input_shape().channels * 9
+                          : 2.0 * batch * net.layer(i).in_features() * net.layer(i).out_features() *
+                                (net.layer(i).num_parameters() > 0);
+    if (i == 0) first = f;
+    forward += f;
+  }
+  const double flops = 3 * forward - first;
+  const double gflops = flops / (timing.median_ms * 1e-3) / 1e9;
+  std::printf(
+      "pixel encoder fwd+bwd  batch %d  threads %d: median %8.1f ms  min %8.1f ms  %6.1f GFLOP/s  "
+      "(%4.1f GFLOP, %4.0f%% of %.0f peak)  allocations in timed loop: %llu\n",
+      batch, threads, timing.median_ms, timing.min_ms, gflops, flops / 1e9, 100 * gflops / peak,
+      peak, static_cast<unsigned long long>(timing.allocations));
+}
+
 // One SAC+AE update (critic + encoder, actor and alpha on even steps, targets, decoder) at
 // pytorch_sac_ae's sizes, on a replay of constant frames (the cost does not depend on them).
 void bench_pixel_update(bool decoder, int threads, int reps) {
@@ -193,11 +232,28 @@ void add_bench_commands(CLI::App& app) {
   pixels_cmd->add_option("--task", pixel_task, "task rendered");
   pixels_cmd->add_option("--action-repeat", pixel_repeat, "control steps per frame")
       ->check(CLI::PositiveNumber);
+  static bool pixel_quick = false;
+  pixels_cmd->add_flag("--quick", pixel_quick,
+                       "only the peaks, the encoder and the SAC+AE update (no rendering, no "
+                       "decoder none)");
   pixels_cmd->callback([] {
     std::printf("gemm backend: %s\n", nn::blas_backend().c_str());
-    bench_env_render(pixel_task, pixel_repeat, 200);
+    const double p1 = measured_fma_peak(1), p2 = measured_fma_peak(2);
+    std::printf(
+        "FP32 peak (FMA loop at this build's vector width): 1 thread %.0f GFLOP/s, "
+        "2 threads %.0f GFLOP/s\n",
+        p1, p2);
+    {
+      nn::Conv2d<float> conv({32, 41, 41}, 32, 3, 1);
+      conv.set_layouts(nn::ActivationLayout::kBlocked, nn::ActivationLayout::kBlocked);
+      nn::set_num_threads(2);
+      std::printf("convolutions: oneDNN %s\n", conv.implementations(128).c_str());
+    }
+    bench_pixel_encoder(128, 2, pixel_reps, p2);
+    bench_pixel_encoder(128, 1, pixel_reps, p1);
+    if (!pixel_quick) bench_env_render(pixel_task, pixel_repeat, 200);
     bench_pixel_update(true, 2, pixel_reps);
-    bench_pixel_update(false, 2, pixel_reps);
+    if (!pixel_quick) bench_pixel_update(false, 2, pixel_reps);
   });
 }
 

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace ntk_sac::nn {
 
@@ -11,8 +12,14 @@ Network<T> make_pixel_encoder(const PixelEncoderSpec& spec) {
     throw std::invalid_argument("make_pixel_encoder: needs a convolution and a feature size >= 1");
   Network<T> net;
   ImageShape shape = spec.input;
-  for (std::size_t i = 0; i < spec.strides.size(); ++i) {
+  const std::size_t n = spec.strides.size();
+  // oneDNN's convolutions (float) keep their blocked images between each other (a ReLU between).
+  const bool block = std::is_same_v<T, float> && spec.filters % 16 == 0;
+  for (std::size_t i = 0; i < n; ++i) {
     auto conv = std::make_unique<Conv2d<T>>(shape, spec.filters, spec.kernel, spec.strides[i]);
+    if (block)
+      conv->set_layouts(i > 0 ? ActivationLayout::kBlocked : ActivationLayout::kPyTorch,
+                        i + 1 < n ? ActivationLayout::kBlocked : ActivationLayout::kPyTorch);
     shape = conv->output_shape();
     const std::string name = "convs." + std::to_string(i);
     net.add(std::move(conv), name);

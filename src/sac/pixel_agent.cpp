@@ -11,11 +11,19 @@ namespace {
 
 constexpr float kSquashEpsilon = 1e-6f;  // pytorch_sac_ae's log(relu(1 - pi^2) + 1e-6)
 
+// Images between two convolutions (a ReLU between them) stay in oneDNN's blocked layout.
+nn::ActivationLayout interior(const PixelSacConfig& c, bool between_convolutions) {
+  return between_convolutions && c.filters % 16 == 0 ? nn::ActivationLayout::kBlocked
+                                                     : nn::ActivationLayout::kPyTorch;
+}
+
 nn::Network<float> make_convs(const PixelSacConfig& c) {
   nn::Network<float> net;
   nn::ImageShape shape = c.observation();
-  for (std::size_t i = 0; i < c.strides.size(); ++i) {
+  const std::size_t n = c.strides.size();
+  for (std::size_t i = 0; i < n; ++i) {
     auto conv = std::make_unique<nn::Conv2d<float>>(shape, c.filters, 3, c.strides[i]);
+    conv->set_layouts(interior(c, i > 0), interior(c, i + 1 < n));
     shape = conv->output_shape();
     const std::string name = "convs." + std::to_string(i);
     net.add(std::move(conv), name);
@@ -64,6 +72,7 @@ nn::Network<float> make_decoder(const PixelSacConfig& c) {
     const int padding = before - ((shape.height - 1) * stride + 3);
     auto deconv = std::make_unique<nn::ConvTranspose2d<float>>(
         shape, last ? c.observation().channels : c.filters, 3, stride, padding);
+    deconv->set_layouts(interior(c, i > 0), interior(c, !last));
     shape = deconv->output_shape();
     const std::string name = "deconvs." + std::to_string(i);
     net.add(std::move(deconv), name);
