@@ -27,8 +27,7 @@ void set_handle(const memory& m, const void* data) {
     throw std::runtime_error("oneDNN: cannot set a memory's data");
 }
 
-// The three primitives of a convolution family (convolution or deconvolution), with the
-// activations of both backward passes in the layouts the forward one chose.
+// The three primitives of a convolution family (convolution or deconvolution).
 template <typename Forward, typename Data, typename Weights>
 void make_primitives(dnnl::algorithm algorithm, const memory::desc& src,
                      const memory::desc& weights, const memory::desc& bias, const memory::desc& dst,
@@ -43,12 +42,10 @@ void make_primitives(dnnl::algorithm algorithm, const memory::desc& src,
                              strides, padding_l, padding_r),
       attr, engine);
   data = typename Data::primitive_desc(
-      typename Data::desc(algorithm, fwd.src_desc(), weights, fwd.dst_desc(), strides, padding_l,
-                          padding_r),
-      attr, engine, fwd);
+      typename Data::desc(algorithm, src, weights, dst, strides, padding_l, padding_r), attr,
+      engine, fwd);
   wei = typename Weights::primitive_desc(
-      typename Weights::desc(algorithm, fwd.src_desc(), weights, bias, fwd.dst_desc(), strides,
-                             padding_l, padding_r),
+      typename Weights::desc(algorithm, src, weights, bias, dst, strides, padding_l, padding_r),
       attr, engine, fwd);
 }
 
@@ -72,10 +69,12 @@ void OneDnnConvolution::prepare(int rows) {
   if (rows == rows_ && threads == threads_) return;
   const auto f32 = memory::data_type::f32;
   const auto& engine = cpu_engine();
+  // The caller's layouts; the primitives choose their own (any layout fixed for them sends some
+  // to oneDNN's reference kernels), and the ports reorder where the two differ.
   auto activation = [&](ImageShape s, ActivationLayout layout, bool user) {
-    const Tag tag = layout == ActivationLayout::kBlocked ? Tag::nChw16c
-                    : user                               ? Tag::nchw
-                                                         : Tag::any;
+    const Tag tag = !user                                  ? Tag::any
+                    : layout == ActivationLayout::kBlocked ? Tag::nChw16c
+                                                           : Tag::nchw;
     return memory::desc({rows, s.channels, s.height, s.width}, f32, tag);
   };
   // oneDNN's weights are (out, in, k, k) for both; PyTorch's ConvTranspose2d stores (in, out).
@@ -84,15 +83,14 @@ void OneDnnConvolution::prepare(int rows) {
   const memory::desc any_weights(weight_dims, f32, Tag::any);
   const memory::desc bias({g_.out.channels}, f32, Tag::x);
   const memory::dims strides{g_.stride, g_.stride}, padding_l{0, 0};
-  // The transposed convolution's output padding is a negative right padding of the convolution
-  // it is the adjoint of (rows and columns that no input pixel reaches).
-  const int extra =
-      g_.transposed ? g_.out.height - ((g_.in.height - 1) * g_.stride + g_.kernel) : 0;
-  const memory::dims padding_r{-extra, -extra};
+  // No padding: oneDNN's size check rounds down as PyTorch does, which also covers the transposed
+  // convolution's output padding (rows no input reaches; a negative padding would be exact but
+  // sends it to the reference kernels).
+  const memory::dims padding_r{0, 0};
   const auto src = activation(g_.in, g_.in_layout, false),
              dst = activation(g_.out, g_.out_layout, false);
 
-  memory::desc fwd_src, fwd_dst, fwd_w, data_w, diff_w;
+  memory::desc fwd_src, fwd_dst, fwd_w, data_w, diff_w, data_dy, data_dx, wei_src, wei_dy;
   std::size_t scratch = 0;
   std::string names;
   auto collect = [&](const auto& fwd, const auto& data, const auto& wei) {
@@ -100,7 +98,11 @@ void OneDnnConvolution::prepare(int rows) {
     fwd_dst = fwd.dst_desc();
     fwd_w = fwd.weights_desc();
     data_w = data.weights_desc();
+    data_dy = data.diff_dst_desc();
+    data_dx = data.diff_src_desc();
     diff_w = wei.diff_weights_desc();
+    wei_src = wei.src_desc();
+    wei_dy = wei.diff_dst_desc();
     scratch = std::max({fwd.scratchpad_desc().get_size(), data.scratchpad_desc().get_size(),
                         wei.scratchpad_desc().get_size()});
     names =
@@ -132,8 +134,14 @@ void OneDnnConvolution::prepare(int rows) {
     backward_weights_ = dnnl::convolution_backward_weights(wei);
   }
   implementations_ = names;
-  setup_port(src_, activation(g_.in, g_.in_layout, true), fwd_src);
-  setup_port(dst_, activation(g_.out, g_.out_layout, true), fwd_dst);
+  const auto user_src = activation(g_.in, g_.in_layout, true),
+             user_dst = activation(g_.out, g_.out_layout, true);
+  setup_port(src_, user_src, fwd_src);
+  setup_port(dst_, user_dst, fwd_dst);
+  setup_port(data_diff_dst_, user_dst, data_dy);
+  setup_port(diff_src_, user_src, data_dx);
+  setup_port(weights_src_, user_src, wei_src);
+  setup_port(weights_diff_dst_, user_dst, wei_dy);
 
   user_weights_ = memory(user_weights, engine, DNNL_MEMORY_NONE);
   auto weights_port = [&](const memory::desc& inner, memory& m, dnnl::reorder& r,
@@ -212,10 +220,9 @@ void OneDnnConvolution::backward(int rows, const float* src, const float* diff_d
                                  const float* weights, float* diff_weights, float* diff_bias,
                                  bool accumulate, float* diff_src) {
   prepare(rows);
-  const dnnl_memory_t dy = read(dst_, diff_dst);
   if (diff_weights) {
-    run(backward_weights_, {{DNNL_ARG_SRC, read(src_, src)},
-                            {DNNL_ARG_DIFF_DST, dy},
+    run(backward_weights_, {{DNNL_ARG_SRC, read(weights_src_, src)},
+                            {DNNL_ARG_DIFF_DST, read(weights_diff_dst_, diff_dst)},
                             {DNNL_ARG_DIFF_WEIGHTS, diff_weights_.get()},
                             {DNNL_ARG_DIFF_BIAS, diff_bias_.get()},
                             {DNNL_ARG_SCRATCHPAD, scratchpad_.get()}});
@@ -230,11 +237,11 @@ void OneDnnConvolution::backward(int rows, const float* src, const float* diff_d
       diff_bias[i] = accumulate ? diff_bias[i] + user_diff_bias_[i] : user_diff_bias_[i];
   }
   if (!diff_src) return;
-  run(backward_data_, {{DNNL_ARG_DIFF_DST, dy},
+  run(backward_data_, {{DNNL_ARG_DIFF_DST, read(data_diff_dst_, diff_dst)},
                        {DNNL_ARG_WEIGHTS, weights_for(data_weights_, to_data_weights_, weights)},
-                       {DNNL_ARG_DIFF_SRC, write_target(src_, diff_src)},
+                       {DNNL_ARG_DIFF_SRC, write_target(diff_src_, diff_src)},
                        {DNNL_ARG_SCRATCHPAD, scratchpad_.get()}});
-  finish_write(src_);
+  finish_write(diff_src_);
 }
 
 std::string OneDnnConvolution::implementations(int rows) {

@@ -50,7 +50,8 @@ class OneDnnConvolution {
   ConvGeometry g_;
   int rows_ = 0, threads_ = 0;
   dnnl::primitive forward_, backward_data_, backward_weights_;
-  Port src_, dst_;
+  // Forward's source and destination, backward data's and backward weights' activations.
+  Port src_, dst_, data_diff_dst_, diff_src_, weights_src_, weights_diff_dst_;
   dnnl::memory user_weights_, user_bias_, diff_bias_, diff_weights_user_;
   dnnl::memory forward_weights_, data_weights_, diff_weights_;  // the primitives' layouts
   dnnl::reorder to_forward_weights_, to_data_weights_, from_diff_weights_;
