@@ -305,7 +305,10 @@ TEST(PixelSacAgent, BadSettingsAreNamed) {
 
 // At SAC-AE's sizes (84x84 frame stacks of 3, batch 128): OpenBLAS's kernels for tiny products
 // allocate on their own, so the tiny encoder above would measure OpenBLAS rather than the agent.
-TEST(PixelSacAgent, UpdatesAllocateNothingAfterWarmUp) {
+// oneDNN, which runs the float convolutions, allocates inside every execute (its argument map; its
+// gemm-based kernels their scratch): so after warm-up the agent's updates must hold the heap
+// steady, the same allocations in every update of a parity and nothing kept, not allocate nothing.
+TEST(PixelSacAgent, UpdatesHoldTheHeapSteadyAfterWarmUp) {
   PixelSacConfig c;
   c.replay_capacity = 64;
   c.init_steps = 0;
@@ -325,13 +328,18 @@ TEST(PixelSacAgent, UpdatesAllocateNothingAfterWarmUp) {
     agent.act(obs.data(), false, a.data());
     agent.act(obs.data(), true, a.data());
   }
-  const auto count = support::allocations_during([&] {
-    for (int step = 3; step < 5; ++step) {
-      agent.update(step, &stats);
-      agent.act(obs.data(), false, a.data());
-    }
-  });
-  EXPECT_EQ(count, 0u);
+  auto two_updates = [&](int first) {
+    return support::allocations_during([&] {
+      for (int step = first; step < first + 2; ++step) {
+        agent.update(step, &stats);
+        agent.act(obs.data(), false, a.data());
+      }
+    });
+  };
+  const std::size_t heap_before = support::heap_bytes();
+  const auto first = two_updates(3), second = two_updates(5);
+  EXPECT_EQ(support::heap_bytes(), heap_before);
+  EXPECT_EQ(first, second);
   EXPECT_TRUE(std::isfinite(stats.critic_loss) && std::isfinite(stats.reconstruction_loss));
 }
 
