@@ -23,3 +23,8 @@ pretrain:
 fourier:
   # W ~ N(0, (scale / inputs)^2) in y = sin(pi (W x + c))
   scale: 1e-3
+# Pixel runs (SAC+AE; PlaNet's action repeat protocol, as SAC+AE's and CURL's scripts use it): what
+# `action_repeat: 0` (the training setting's default) gives when `pixels` is true.
+pixels:
+  # control steps per agent step
+  action_repeat: 2

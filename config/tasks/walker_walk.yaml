@@ -17,3 +17,8 @@ pretrain:
   batch: 1024
   # U ~ N(0, I) draws averaged per step (the paper uses one)
   num_u: 1
+# Pixel runs (SAC+AE; PlaNet's action repeat protocol, as SAC+AE's and CURL's scripts use it): what
+# `action_repeat: 0` (the training setting's default) gives when `pixels` is true.
+pixels:
+  # control steps per agent step
+  action_repeat: 2

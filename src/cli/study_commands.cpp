@@ -156,8 +156,10 @@ int pretrain_steps(const study::Run& run, const fs::path& dir, const fs::path& l
   // Pretraining starts from the critic this run's SAC agent would start from: the same agent
   // built here, so every condition of a seed and architecture shares it.
   if (!fs::exists(start)) {
+    sac::TrainConfig resolved = run.config;
+    sac::resolve_action_repeat(resolved);  // 0: the run's own choice (1 for state runs)
     tasks::TaskOptions options;
-    options.action_repeat = run.config.action_repeat;
+    options.action_repeat = resolved.action_repeat;
     const auto task = tasks::make_task(run.task, options);
     const sac::SacAgent agent(task->obs_dim(), task->action_dim(), run.config.sac, run.seed,
                               task->episode_length());

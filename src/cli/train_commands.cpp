@@ -41,6 +41,7 @@ void add_options(CLI::App* cmd, TrainOptions& o) {
                    : s.kind == "integer" ? "INT"
                    : s.kind == "number"  ? "FLOAT"
                                          : "TEXT");
+    if (s.kind == "flag") opt->expected(0, 1);  // `--pixels` alone means true
     o.options[s.name] = opt;
   }
   o.options["out"]->required();
@@ -55,7 +56,10 @@ sac::TrainConfig config_from(const TrainOptions& o) {
     for (const char* name : {"actor_lr", "critic_lr", "alpha_lr"})
       sac::find_setting(name).set(config, o.lr);
   for (const sac::Setting& s : sac::train_settings())
-    if (o.options.at(s.name)->count()) s.set(config, o.values.at(s.name));
+    if (o.options.at(s.name)->count()) {
+      const std::string& value = o.values.at(s.name);
+      s.set(config, s.kind == "flag" && value.empty() ? "true" : value);
+    }
   return config;
 }
 
@@ -63,26 +67,40 @@ int run_train(const TrainOptions& o) {
   std::unique_ptr<sac::TrainingLoop> loop;
   std::unique_ptr<tasks::Task> task;
   try {
-    const sac::TrainConfig config = config_from(o);
+    sac::TrainConfig config = config_from(o);
     config.validate();
+    sac::resolve_action_repeat(config);
     tasks::TaskOptions options;
     options.action_repeat = config.action_repeat;
     task = tasks::make_task(config.task, options);  // unknown name: invalid_argument listing all
     loop = std::make_unique<sac::TrainingLoop>(
-        config, sac::shape_of(*task, config.task, config.action_repeat), &std::cout);
+        config,
+        sac::shape_of(*task, config.task, config.action_repeat,
+                      config.pixels ? config.pixel.image_size : 0),
+        &std::cout);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("train: ") + e.what());
   } catch (const nn::CheckpointError& e) {
     throw UsageError(std::string("train: ") + e.what());
   }
   const auto& c = loop->config();
-  std::printf(
-      "%s SAC on %s: %lld steps, hidden %s %s, batch %d, seed %llu, %d thread(s), gemm %s, out "
-      "%s\n",
-      loop->resumed() ? "resuming" : "training", c.task.c_str(), static_cast<long long>(c.steps),
-      nn::format_widths(c.sac.hidden).c_str(), nn::to_string(c.sac.activation).c_str(),
-      c.sac.batch_size, static_cast<unsigned long long>(c.seed), c.resolved_threads(),
-      nn::blas_backend().c_str(), c.out.c_str());
+  if (c.pixels)
+    std::printf(
+        "%s SAC+AE from %dx%d frames (stack %d, action repeat %d, decoder %s) on %s: %lld "
+        "steps, hidden %s, batch %d, seed %llu, %d thread(s), out %s\n",
+        loop->resumed() ? "resuming" : "training", c.pixel.image_size, c.pixel.image_size,
+        c.pixel.frame_stack, c.action_repeat, c.pixel.decoder ? "pixel" : "none", c.task.c_str(),
+        static_cast<long long>(c.steps), nn::format_widths(c.pixel.hidden).c_str(),
+        c.pixel.batch_size, static_cast<unsigned long long>(c.seed), c.resolved_threads(),
+        c.out.c_str());
+  else
+    std::printf(
+        "%s SAC on %s: %lld steps, hidden %s %s, batch %d, seed %llu, %d thread(s), gemm %s, out "
+        "%s\n",
+        loop->resumed() ? "resuming" : "training", c.task.c_str(), static_cast<long long>(c.steps),
+        nn::format_widths(c.sac.hidden).c_str(), nn::to_string(c.sac.activation).c_str(),
+        c.sac.batch_size, static_cast<unsigned long long>(c.seed), c.resolved_threads(),
+        nn::blas_backend().c_str(), c.out.c_str());
   if (loop->resumed())
     std::printf("resumed at step %lld from %s\n", static_cast<long long>(loop->step()),
                 loop->checkpoint_path().c_str());

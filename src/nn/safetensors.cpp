@@ -19,8 +19,10 @@ namespace {
 
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "safetensors data is little-endian");
 
-std::size_t element_size(DType d) { return d == DType::kF32 ? 4 : 8; }
-const char* dtype_name(DType d) { return d == DType::kF32 ? "F32" : "F64"; }
+std::size_t element_size(DType d) { return d == DType::kU8 ? 1 : d == DType::kF32 ? 4 : 8; }
+const char* dtype_name(DType d) {
+  return d == DType::kU8 ? "U8" : d == DType::kF32 ? "F32" : "F64";
+}
 
 std::string shape_string(const std::vector<std::int64_t>& shape) {
   std::string s = "[";
@@ -65,6 +67,22 @@ void SafeTensors::add(const std::string& name, const std::vector<std::int64_t>& 
   add_tensor(tensors_, name, shape, data, DType::kF64);
 }
 
+void SafeTensors::add(const std::string& name, const std::vector<std::int64_t>& shape,
+                      const std::uint8_t* data) {
+  add_tensor(tensors_, name, shape, data, DType::kU8);
+}
+
+void SafeTensors::read(const std::string& name, const std::vector<std::int64_t>& shape,
+                       std::uint8_t* dst) const {
+  auto it = tensors_.find(name);
+  if (it == tensors_.end()) fail(source, "tensor '" + name + "' is missing");
+  const Tensor& t = it->second;
+  if (t.dtype != DType::kU8 || t.shape != shape)
+    fail(source, "tensor '" + name + "' is " + dtype_name(t.dtype) + " " + shape_string(t.shape) +
+                     ", expected U8 " + shape_string(shape));
+  std::memcpy(dst, t.bytes.data(), t.bytes.size());
+}
+
 template <typename T>
 void SafeTensors::read(const std::string& name, const std::vector<std::int64_t>& shape,
                        T* dst) const {
@@ -75,6 +93,8 @@ void SafeTensors::read(const std::string& name, const std::vector<std::int64_t>&
     fail(source, "tensor '" + name + "' has shape " + shape_string(t.shape) + ", expected " +
                      shape_string(shape));
   const std::size_t n = t.numel();
+  if (t.dtype == DType::kU8)
+    fail(source, "tensor '" + name + "' is U8 (bytes), expected floating point");
   if (t.dtype == DType::kF32) {
     const auto* src = reinterpret_cast<const float*>(t.bytes.data());
     for (std::size_t i = 0; i < n; ++i) dst[i] = T(src[i]);
@@ -191,8 +211,10 @@ Entry parse_entry(const std::string& path, const std::string& name, const nlohma
     e.tensor.dtype = DType::kF32;
   else if (dtype == "F64")
     e.tensor.dtype = DType::kF64;
+  else if (dtype == "U8")
+    e.tensor.dtype = DType::kU8;
   else
-    fail(path, where + " has unsupported dtype " + dtype.dump() + " (F32 or F64)");
+    fail(path, where + " has unsupported dtype " + dtype.dump() + " (F32, F64 or U8)");
   const auto& shape = j.at("shape");
   if (!shape.is_array()) fail(path, where + " has a shape that is not a list");
   std::uint64_t bytes = element_size(e.tensor.dtype);

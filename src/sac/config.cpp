@@ -26,6 +26,19 @@ std::string config_directory() {
 #endif
 }
 
-int TrainConfig::resolved_threads() const { return threads > 0 ? threads : default_threads(sac); }
+int TrainConfig::resolved_threads() const {
+  if (threads > 0) return threads;
+  if (!pixels) return default_threads(sac);
+  SacConfig widths;  // the pixel agent's products are at least as large as its trunk's
+  widths.hidden = pixel.hidden;
+  return default_threads(widths);
+}
+
+PixelSacConfig TrainConfig::pixel_agent() const {
+  PixelSacConfig p = pixel;
+  p.discount = sac.discount;
+  p.init_temperature = sac.init_temperature;
+  return p;
+}
 
 }  // namespace ntk_sac::sac

@@ -1,9 +1,12 @@
 #include "ntk_sac/sac/frame_replay_buffer.h"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace ntk_sac::sac {
 
@@ -110,6 +113,88 @@ void FrameReplayBuffer::sample(Batch& batch, Rng& rng) const {
     batch.reward(i, 0) = reward_[s];
     batch.not_done(i, 0) = not_done_[s];
   }
+}
+
+void FrameReplayBuffer::save(nn::SafeTensors& st, const std::string& prefix) const {
+  const std::int64_t oldest = std::max<std::int64_t>(0, frames_ - capacity_), n = frames_ - oldest;
+  const auto size = std::size_t(frame_.size()), a = std::size_t(action_dim_);
+  const auto rows = static_cast<std::size_t>(n);
+  std::vector<std::uint8_t> pixels(rows * size);
+  std::vector<float> action(rows * a), reward(rows), not_done(rows), starts(rows);
+  std::vector<double> offset(rows);
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t f = oldest + k, s = slot(f);
+    const auto i = std::size_t(k);
+    std::memcpy(&pixels[i * size], pixels_.get() + s * frame_.size(), size);
+    starts[i] = starts_transition_[s];
+    offset[i] = double(f - episode_start_[s]);
+    if (!starts_transition_[s]) continue;  // the rest is never read
+    std::copy(action_.get() + s * action_dim_, action_.get() + (s + 1) * action_dim_,
+              &action[i * a]);
+    reward[i] = reward_[s];
+    not_done[i] = not_done_[s];
+  }
+  st.add(prefix + "frames", {n, frame_.channels, frame_.height, frame_.width}, pixels.data());
+  st.add(prefix + "action", {n, action_dim_}, action.data());
+  st.add(prefix + "reward", {n}, reward.data());
+  st.add(prefix + "not_done_no_max", {n}, not_done.data());
+  st.add(prefix + "starts_transition", {n}, starts.data());
+  st.add(prefix + "episode_offset", {n}, offset.data());
+  st.metadata[prefix + "frames_added"] = std::to_string(frames_);
+  st.metadata[prefix + "capacity"] = std::to_string(capacity_);
+  st.metadata[prefix + "in_episode"] = in_episode_ ? "1" : "0";
+}
+
+void FrameReplayBuffer::load(const nn::SafeTensors& st, const std::string& prefix) {
+  auto fail = [&](const std::string& what) {
+    throw nn::CheckpointError(st.source + ": " + prefix + what);
+  };
+  if (st.meta(prefix + "capacity") != std::to_string(capacity_))
+    fail("capacity is " + st.meta(prefix + "capacity") + " frames, this run's is " +
+         std::to_string(capacity_));
+  std::int64_t added = -1;
+  const std::string& text = st.meta(prefix + "frames_added");
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), added);
+  if (ec != std::errc() || end != text.data() + text.size() || added < 0)
+    fail("frames_added '" + text + "' is not a count");
+  const std::string& in_episode = st.meta(prefix + "in_episode");
+  if (in_episode != "0" && in_episode != "1") fail("in_episode '" + in_episode + "' is not 0 or 1");
+  const std::int64_t oldest = std::max<std::int64_t>(0, added - capacity_), n = added - oldest;
+  const auto size = std::size_t(frame_.size()), a = std::size_t(action_dim_);
+  const auto rows = static_cast<std::size_t>(n);
+  std::vector<std::uint8_t> pixels(rows * size);
+  std::vector<float> action(rows * a), reward(rows), not_done(rows), starts(rows);
+  std::vector<double> offset(rows);
+  st.read(prefix + "frames", {n, frame_.channels, frame_.height, frame_.width}, pixels.data());
+  st.read(prefix + "action", {n, action_dim_}, action.data());
+  st.read(prefix + "reward", {n}, reward.data());
+  st.read(prefix + "not_done_no_max", {n}, not_done.data());
+  st.read(prefix + "starts_transition", {n}, starts.data());
+  st.read(prefix + "episode_offset", {n}, offset.data());
+  std::int64_t transitions = 0;
+  for (std::int64_t k = 0; k < n; ++k) {
+    const auto i = std::size_t(k);
+    const std::int64_t f = oldest + k;
+    if (starts[i] != 0 && starts[i] != 1) fail("starts_transition holds a value not 0 or 1");
+    if (!(offset[i] >= 0 && offset[i] <= double(f) && offset[i] == std::floor(offset[i])))
+      fail("episode_offset of frame " + std::to_string(f) + " is not in [0, " + std::to_string(f) +
+           "]");
+    if (starts[i] == 1 && k + 1 == n) fail("the newest frame starts a transition");
+  }
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t f = oldest + k, s = slot(f);
+    const auto i = std::size_t(k);
+    std::memcpy(pixels_.get() + s * frame_.size(), &pixels[i * size], size);
+    std::copy(&action[i * a], &action[i * a] + a, action_.get() + s * action_dim_);
+    reward_[s] = reward[i];
+    not_done_[s] = not_done[i];
+    starts_transition_[s] = std::uint8_t(starts[i]);
+    episode_start_[s] = f - std::int64_t(offset[i]);
+    transitions += starts_transition_[s];
+  }
+  frames_ = added;
+  transitions_ = transitions;
+  in_episode_ = in_episode == "1";
 }
 
 }  // namespace ntk_sac::sac

@@ -209,6 +209,26 @@ Setting betas(const char* name, const char* help, double SacConfig::*beta1,
   return s;
 }
 
+// SAC+AE's decoder as pixel | none over PixelSacConfig::decoder.
+Setting decoder_setting() {
+  Setting s;
+  s.name = "decoder";
+  s.kind = "text";
+  s.help =
+      "pixels: pixel (SAC+AE: the decoder's reconstruction loss trains the encoder too) or "
+      "none (pixel SAC without it)";
+  s.agent = true;
+  s.get = [](const TrainConfig& c) { return std::string(c.pixel.decoder ? "pixel" : "none"); };
+  s.parse = [](TrainConfig& c, const std::string& text) {
+    const std::string t = trimmed(text);
+    if (t != "pixel" && t != "none")
+      throw std::invalid_argument("'" + text + "' is not pixel or none");
+    c.pixel.decoder = t == "pixel";
+  };
+  s.check = [](const TrainConfig&) { return std::string(); };
+  return s;
+}
+
 std::vector<Setting> make_table() {
   using I64 = std::int64_t;
   const Flags agent{true, false, ""};
@@ -221,9 +241,10 @@ std::vector<Setting> make_table() {
           [](auto& c) -> auto& { return c.task; }),
       make(
           "action_repeat",
-          "control steps per agent step (rewards summed); agent_node: the "
-          "simulator's",
-          [](auto& c) -> auto& { return c.action_repeat; }, positive<int>()),
+          "control steps per agent step (rewards summed); 0: 1 for state runs, the task's "
+          "PlaNet value for pixel runs (pixels.action_repeat in config/tasks/<task>.yaml); "
+          "agent_node: the simulator's",
+          [](auto& c) -> auto& { return c.action_repeat; }, non_negative<int>()),
       make(
           "steps", "training environment steps (agent steps) in all",
           [](auto& c) -> auto& { return c.steps; }, positive<I64>(), resumable),
@@ -363,6 +384,90 @@ std::vector<Setting> make_table() {
           "with 2+ threads, Q1 and Q2 on one thread each (false: one after "
           "the other on all threads)",
           [](auto& c) -> auto& { return c.sac.parallel_critics; }, {}, agent),
+      // The pixel agent, SAC+AE (pytorch_sac_ae's train.py); discount and init_temperature above
+      // are shared, the settings above them are the state agent's.
+      make(
+          "pixels",
+          "train SAC+AE from frames of the task's camera (pytorch_sac_ae) instead of the state",
+          [](auto& c) -> auto& { return c.pixels; }, {}, agent),
+      make(
+          "image_size", "pixels: square RGB frames of this many pixels a side",
+          [](auto& c) -> auto& { return c.pixel.image_size; }, between<int>(8, 1024), agent),
+      make(
+          "frame_stack", "pixels: frames stacked along the channels per observation",
+          [](auto& c) -> auto& { return c.pixel.frame_stack; }, between<int>(1, 16), agent),
+      decoder_setting(),
+      make(
+          "pixel_hidden", "pixels: hidden widths of the actor trunk and of each Q head",
+          [](auto& c) -> auto& { return c.pixel.hidden; }, widths(), agent),
+      make(
+          "pixel_feature_dim", "pixels: the encoder's output features (fc, LayerNorm, tanh)",
+          [](auto& c) -> auto& { return c.pixel.feature_dim; }, positive<int>(), agent),
+      make(
+          "pixel_batch_size", "pixels: transitions per update",
+          [](auto& c) -> auto& { return c.pixel.batch_size; }, positive<int>(), agent),
+      make(
+          "pixel_actor_lr", "pixels: actor learning rate (Adam)",
+          [](auto& c) -> auto& { return c.pixel.actor_lr; }, positive<double>(), agent),
+      make(
+          "pixel_critic_lr", "pixels: learning rate of the critic and its encoder (Adam)",
+          [](auto& c) -> auto& { return c.pixel.critic_lr; }, positive<double>(), agent),
+      make(
+          "pixel_encoder_lr", "pixels: learning rate of the encoder's reconstruction step (Adam)",
+          [](auto& c) -> auto& { return c.pixel.encoder_lr; }, positive<double>(), agent),
+      make(
+          "pixel_decoder_lr", "pixels: decoder learning rate (Adam)",
+          [](auto& c) -> auto& { return c.pixel.decoder_lr; }, positive<double>(), agent),
+      make(
+          "pixel_alpha_lr", "pixels: temperature learning rate (Adam)",
+          [](auto& c) -> auto& { return c.pixel.alpha_lr; }, positive<double>(), agent),
+      make(
+          "pixel_actor_beta1", "pixels: actor Adam beta1 (beta2 0.999)",
+          [](auto& c) -> auto& { return c.pixel.actor_beta1; }, within(0, 1, false, true), agent),
+      make(
+          "pixel_critic_beta1", "pixels: critic and encoder Adam beta1 (beta2 0.999)",
+          [](auto& c) -> auto& { return c.pixel.critic_beta1; }, within(0, 1, false, true), agent),
+      make(
+          "pixel_alpha_beta1", "pixels: temperature Adam beta1 (beta2 0.999)",
+          [](auto& c) -> auto& { return c.pixel.alpha_beta1; }, within(0, 1, false, true), agent),
+      make(
+          "pixel_critic_tau", "pixels: soft target update coefficient of the Q heads",
+          [](auto& c) -> auto& { return c.pixel.critic_tau; }, within(0, 1, true, false), agent),
+      make(
+          "pixel_encoder_tau", "pixels: soft target update coefficient of the encoder",
+          [](auto& c) -> auto& { return c.pixel.encoder_tau; }, within(0, 1, true, false), agent),
+      make(
+          "pixel_actor_update_frequency", "pixels: updates per actor and temperature update",
+          [](auto& c) -> auto& { return c.pixel.actor_update_frequency; }, positive<int>(), agent),
+      make(
+          "pixel_target_update_frequency", "pixels: updates per soft target update",
+          [](auto& c) -> auto& { return c.pixel.critic_target_update_frequency; }, positive<int>(),
+          agent),
+      make(
+          "decoder_update_frequency", "pixels: updates per decoder update",
+          [](auto& c) -> auto& { return c.pixel.decoder_update_frequency; }, positive<int>(),
+          agent),
+      make(
+          "decoder_latent_lambda", "pixels: weight of the latent L2 penalty mean(|h|^2 / 2)",
+          [](auto& c) -> auto& { return c.pixel.decoder_latent_lambda; }, non_negative<double>(),
+          agent),
+      make(
+          "decoder_weight_decay", "pixels: the decoder Adam's weight decay",
+          [](auto& c) -> auto& { return c.pixel.decoder_weight_decay; }, non_negative<double>(),
+          agent),
+      make(
+          "pixel_log_std_min", "pixels: lower bound of the actor's log standard deviation",
+          [](auto& c) -> auto& { return c.pixel.log_std_min; }, {}, agent),
+      make(
+          "pixel_log_std_max", "pixels: upper bound of the actor's log standard deviation",
+          [](auto& c) -> auto& { return c.pixel.log_std_max; }, {}, agent),
+      make(
+          "pixel_replay_capacity",
+          "pixels: frames the replay buffer keeps (each stored once, 8-bit)",
+          [](auto& c) -> auto& { return c.pixel.replay_capacity; }, positive<I64>(), agent),
+      make(
+          "pixel_init_steps", "pixels: uniform random actions and no updates for this many steps",
+          [](auto& c) -> auto& { return c.pixel.init_steps; }, non_negative<I64>(), agent),
   };
 }
 
@@ -388,6 +493,12 @@ void validate_settings(const TrainConfig& c, bool agent_only) {
       c.sac.critic_features != nn::FeatureKind::kNone && std::isnan(c.sac.fourier_scale);
   const bool actor_auto =
       c.sac.actor_features != nn::FeatureKind::kNone && std::isnan(c.sac.actor_fourier_scale);
+  if (c.pixels) {
+    require(c.sac.critic_features == nn::FeatureKind::kNone &&
+                c.sac.actor_features == nn::FeatureKind::kNone,
+            "critic_features, actor_features: Fourier features are for state runs, not pixels");
+    c.pixel_agent().validate();
+  }
   require(!critic_auto && !actor_auto,
           std::string(critic_auto ? "fourier_scale" : "actor_fourier_scale") +
               ": auto is FFN's scale for the task and is resolved by a training run; the agent "
@@ -468,9 +579,44 @@ void SacConfig::validate() const {
 
 void TrainConfig::validate() const {
   require(!task.empty(), "task: required");
+  require(!pixels || critic_init.empty(),
+          "critic_init: a pixel run starts from its own initialisation (critic files are state "
+          "critics)");
   TrainConfig resolved = *this;
   resolve_fourier_scales(resolved);
+  resolve_action_repeat(resolved);
   validate_settings(resolved, /*agent_only=*/false);
+}
+
+std::optional<int> pixel_action_repeat_preset(const std::string& task) {
+  const std::string path = config_directory() + "/tasks/" + task + ".yaml";
+  if (!std::filesystem::is_regular_file(path)) return std::nullopt;
+  try {
+    const YAML::Node repeat = YAML::LoadFile(path)["pixels"]["action_repeat"];
+    if (!repeat) return std::nullopt;
+    const int v = repeat.as<int>();
+    require(v >= 1, "pixels.action_repeat must be a positive integer");
+    return v;
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  }
+}
+
+void resolve_action_repeat(TrainConfig& c) {
+  if (c.action_repeat != 0) return;
+  if (!c.pixels) {
+    c.action_repeat = 1;  // pytorch_sac on DMC
+    return;
+  }
+  const auto preset = pixel_action_repeat_preset(c.task);
+  require(preset.has_value(),
+          "action_repeat: 0 (auto), but there is no pixel action repeat for "
+          "task '" +
+              c.task + "' (pixels.action_repeat in " + config_directory() + "/tasks/" + c.task +
+              ".yaml): give action_repeat a positive number");
+  c.action_repeat = *preset;
 }
 
 std::optional<double> fourier_scale_preset(const std::string& task) {

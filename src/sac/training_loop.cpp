@@ -188,7 +188,10 @@ std::uint64_t TrainingLoop::episode_seed() const {
 TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* progress)
     : config_(std::move(config)), shape_(std::move(shape)), progress_(progress) {
   files_ = !config_.out.empty();
-  if (!config_.task.empty()) resolve_fourier_scales(config_);  // config.yaml records the numbers
+  if (!config_.task.empty()) {  // config.yaml records the numbers
+    resolve_fourier_scales(config_);
+    resolve_action_repeat(config_);
+  }
   config_.validate();
   if (shape_.name != config_.task)
     throw std::invalid_argument("task: the settings name " + config_.task +
@@ -197,6 +200,11 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
     throw std::invalid_argument(
         "action_repeat: the settings give " + std::to_string(config_.action_repeat) +
         " but the environment repeats actions " + std::to_string(shape_.action_repeat) + " times");
+  if (config_.pixels && shape_.image_size != config_.pixel.image_size)
+    throw std::invalid_argument("image_size: the settings give " +
+                                std::to_string(config_.pixel.image_size) +
+                                " but the environment's frames are " +
+                                std::to_string(shape_.image_size) + " pixels a side");
   const bool has_checkpoint = files_ && fs::exists(checkpoint_path());
 
   const CriticSpec spec = make_critic_spec(shape_.obs_dim, shape_.action_dim, config_.sac);
@@ -208,10 +216,19 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
   if (files_) check_run_directory(has_checkpoint);
 
   nn::set_num_threads(config_.resolved_threads());
-  agent_ = std::make_unique<SacAgent>(shape_.obs_dim, shape_.action_dim, config_.sac, config_.seed,
-                                      shape_.episode_length);
+  if (config_.pixels) {
+    auto pixel =
+        std::make_unique<PixelLoopAgent>(shape_.action_dim, config_.pixel_agent(), config_.seed);
+    pixel_ = pixel.get();
+    agent_ = std::move(pixel);
+  } else {
+    auto state = std::make_unique<StateLoopAgent>(shape_.obs_dim, shape_.action_dim, config_.sac,
+                                                  config_.seed, shape_.episode_length);
+    state_ = state.get();
+    agent_ = std::move(state);
+  }
   action_.resize(shape_.action_dim);
-  last_obs_.resize(std::size_t(shape_.obs_dim));
+  last_obs_.resize(observation_size());
   episode_actions_.reserve(std::size_t(shape_.episode_length) * action_size());
   next_eval_ = config_.eval_every;
   next_checkpoint_ = config_.checkpoint_every;
@@ -224,6 +241,43 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
 }
 
 TrainingLoop::~TrainingLoop() = default;
+
+SacAgent& TrainingLoop::agent() {
+  if (!state_) throw std::logic_error("training loop: a pixel run has no state agent");
+  return state_->agent();
+}
+
+PixelLoopAgent& TrainingLoop::pixel_agent() {
+  if (!pixel_) throw std::logic_error("training loop: a state run has no pixel agent");
+  return *pixel_;
+}
+
+std::size_t TrainingLoop::observation_size() const {
+  return config_.pixels ? std::size_t(3) * std::size_t(shape_.image_size * shape_.image_size)
+                        : std::size_t(shape_.obs_dim);
+}
+
+void TrainingLoop::keep_observation(const EnvStep& s) {
+  if (config_.pixels) {
+    std::copy(s.frame, s.frame + last_obs_.size(), last_obs_.data());  // bytes as exact floats
+  } else {
+    std::copy(s.observation, s.observation + last_obs_.size(), last_obs_.data());
+  }
+}
+
+bool TrainingLoop::same_observation(const EnvStep& s, const std::vector<float>& kept) const {
+  if (!config_.pixels)
+    return std::memcmp(s.observation, kept.data(), sizeof(float) * kept.size()) == 0;
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    if (float(s.frame[i]) != kept[i]) return false;
+  return true;
+}
+
+// A pixel run has no critic file format yet: its networks are in the checkpoint only.
+std::vector<const char*> TrainingLoop::checkpoint_files() const {
+  if (config_.pixels) return {"checkpoint.safetensors"};
+  return {std::begin(kCheckpointFiles), std::end(kCheckpointFiles)};
+}
 
 void TrainingLoop::check_run_directory(bool has_checkpoint) {
   if (has_checkpoint) {
@@ -256,7 +310,7 @@ void TrainingLoop::check_run_directory(bool has_checkpoint) {
 }
 
 void TrainingLoop::start_fresh() {
-  if (!config_.critic_init.empty()) agent_->set_critic(load_critic(config_.critic_init));
+  if (!config_.critic_init.empty()) agent().set_critic(load_critic(config_.critic_init));
   if (!files_) return;
   const fs::path out(config_.out);
   TrainConfig used = config_;
@@ -265,26 +319,28 @@ void TrainingLoop::start_fresh() {
   write_file(out / "eval.csv", eval_header(config_.eval_episodes) + "\n");
   write_file(out / "train.csv", std::string(kTrainHeader) + "\n");
   write_file(out / "episodes.csv", std::string(kEpisodesHeader) + "\n");
-  if (config_.ntk_every > 0) write_file(out / "ntk.csv", std::string(kNtkHeader) + "\n");
-  save_critic_init();
+  if (monitors_ntk()) write_file(out / "ntk.csv", std::string(kNtkHeader) + "\n");
+  if (state_) save_critic_init();
   eval_csv_.open(out / "eval.csv", std::ios::app);
   train_csv_.open(out / "train.csv", std::ios::app);
   episodes_csv_.open(out / "episodes.csv", std::ios::app);
-  if (config_.ntk_every > 0) ntk_csv_.open(out / "ntk.csv", std::ios::app);
+  if (monitors_ntk()) ntk_csv_.open(out / "ntk.csv", std::ios::app);
 }
 
 void TrainingLoop::save_critic_init() {
-  save_critic((fs::path(config_.out) / "critic_init.safetensors").string(), agent_->critic(),
+  save_critic((fs::path(config_.out) / "critic_init.safetensors").string(), agent().critic(),
               {{"task", config_.task}, {"step", "0"}});
 }
 
 void TrainingLoop::set_initial_critic(const std::string& path) {
   if (step_ > 0 || resumed_ || in_episode_)
     throw std::logic_error("training loop: a critic can only be set before the first step");
+  if (config_.pixels)
+    throw std::invalid_argument("critic_init: a pixel run starts from its own initialisation");
   if (!fs::is_regular_file(path))
     throw std::invalid_argument("critic_init: no file '" + path + "'");
-  check_critic_file(path, agent_->critic_spec());
-  agent_->set_critic(load_critic(path));
+  check_critic_file(path, agent().critic_spec());
+  agent().set_critic(load_critic(path));
   config_.critic_init = path;
   if (!files_) return;
   TrainConfig used = config_;
@@ -299,7 +355,7 @@ void TrainingLoop::resume() {
     throw std::invalid_argument(checkpoint_path() +
                                 " holds no replay buffer (checkpoint_replay false): the run "
                                 "cannot be resumed exactly; use another out");
-  agent_->load(st);
+  agent_->load(st, /*with_replay=*/true);
   // The loop's counters, each within what a run of these settings can reach: a damaged or edited
   // checkpoint is refused instead of resuming into nonsense (e.g. "done" at step 10^11).
   TrainConfig saved;
@@ -331,7 +387,7 @@ void TrainingLoop::resume() {
   rows_train_ = get("rows_train", 0, step_ + 1);
   stat_count_ = get("stat_count", 0, updates_);
   actor_stat_count_ = get("actor_stat_count", 0, stat_count_);
-  if (config_.ntk_every > 0) {
+  if (monitors_ntk()) {
     rows_ntk_ = get("rows_ntk", 0, updates_ + 2);  // rows at 0, every ntk_every and the last
     next_ntk_ = get("next_ntk", 0, updates_ + config_.ntk_every);
     if (get("ntk_probe", 0, 1) == 1) {
@@ -354,7 +410,7 @@ void TrainingLoop::resume() {
   episode_actions_.resize(std::size_t(length * a));
   if (length) {
     st.read("loop.episode_actions", {length, a}, episode_actions_.data());
-    st.read("loop.last_obs", {shape_.obs_dim}, last_obs_.data());
+    st.read("loop.last_obs", {std::int64_t(last_obs_.size())}, last_obs_.data());
   }
   if (in_episode_) {
     // The environment's state is the episode's seed and the actions taken since: replay them.
@@ -367,14 +423,14 @@ void TrainingLoop::resume() {
   keep_rows(out / "eval.csv", rows_eval_, eval_header(config_.eval_episodes), 0, step_);
   keep_rows(out / "train.csv", rows_train_, kTrainHeader, 0, step_);
   keep_rows(out / "episodes.csv", rows_episodes_, kEpisodesHeader, 1, step_);
-  if (config_.ntk_every > 0) keep_rows(out / "ntk.csv", rows_ntk_, kNtkHeader, 0, step_);
+  if (monitors_ntk()) keep_rows(out / "ntk.csv", rows_ntk_, kNtkHeader, 0, step_);
   TrainConfig used = config_;
   used.threads = config_.resolved_threads();
   write_file(out / "config.yaml", to_yaml(used));
   eval_csv_.open(out / "eval.csv", std::ios::app);
   train_csv_.open(out / "train.csv", std::ios::app);
   episodes_csv_.open(out / "episodes.csv", std::ios::app);
-  if (config_.ntk_every > 0) ntk_csv_.open(out / "ntk.csv", std::ios::app);
+  if (monitors_ntk()) ntk_csv_.open(out / "ntk.csv", std::ios::app);
   // A longer budget than the finished run's: go on training.
   if (done_ && step_ < config_.steps) done_ = false;
   resumed_ = true;
@@ -387,13 +443,20 @@ TrainingLoop::Request TrainingLoop::on_step(const EnvStep& s) {
     while (next_checkpoint_ <= step_) next_checkpoint_ += config_.checkpoint_every;
     save_checkpoint();
   }
+  if (config_.pixels ? !s.frame : !s.observation)
+    throw std::logic_error(std::string("training loop: a step without ") +
+                           (config_.pixels ? "a frame (pixel run)" : "an observation"));
   if (!in_episode_) {
     if (!s.first)
       throw std::logic_error("training loop: expected the first observation of episode " +
                              std::to_string(episode_));
     in_episode_ = true;
+    // A replayed episode's frames are in the replay buffer already.
+    agent_->begin_episode(s, !eval_episode_ && !replaying());
   } else if (!replaying()) {
     return after_action(s);
+  } else {
+    agent_->observe(&replay_actions_[(replay_next_ - 1) * action_size()], s, false);
   }
   if (replaying()) {
     if (s.episode_over)
@@ -403,39 +466,31 @@ TrainingLoop::Request TrainingLoop::on_step(const EnvStep& s) {
     const float* a = &replay_actions_[replay_next_ * action_size()];
     std::copy(a, a + action_size(), action_.data());
     if (++replay_next_ * action_size() == replay_actions_.size() &&
-        std::memcmp(s.observation, replay_last_obs_.data(),
-                    sizeof(float) * replay_last_obs_.size()) != 0)
+        !same_observation(s, replay_last_obs_))
       throw std::runtime_error(checkpoint_path() +
                                ": replaying the interrupted episode did not reproduce its state "
                                "(a different build or task version?)");
-    if (!replaying()) std::copy(s.observation, s.observation + shape_.obs_dim, last_obs_.data());
+    if (!replaying()) keep_observation(s);
     return Request::kAct;
   }
-  return decide(s.observation);
+  return decide(s);
 }
 
 TrainingLoop::Request TrainingLoop::after_action(const EnvStep& s) {
   episode_return_ += s.reward;
-  if (!eval_episode_) {
-    // An unstable simulation's last transition is not physics: dropped. Time limits bootstrap.
-    if (!s.unstable)
-      agent_->observe(last_obs_.data(), &episode_actions_[episode_actions_.size() - action_size()],
-                      float(s.reward), s.observation, s.terminal);
-    if (step_ % config_.log_every == 0) write_train_row();
-  }
+  // An unstable simulation's last transition is not physics: dropped. Time limits bootstrap.
+  agent_->observe(&episode_actions_[episode_actions_.size() - action_size()], s,
+                  !eval_episode_ && !s.unstable);
+  if (!eval_episode_ && step_ % config_.log_every == 0) write_train_row();
   if (s.episode_over) return end_episode(/*cut=*/false);
   if (!eval_episode_ && step_ >= config_.steps) return end_episode(/*cut=*/true);
-  return decide(s.observation);
+  return decide(s);
 }
 
-TrainingLoop::Request TrainingLoop::decide(const float* observation) {
-  if (eval_episode_) {
-    agent_->act(observation, true, action_.data());
-  } else {
-    agent_->explore(observation, step_, action_.data());
-    learn_pending_ = true;  // update(step_) before the step count moves on
-  }
-  std::copy(observation, observation + shape_.obs_dim, last_obs_.data());
+TrainingLoop::Request TrainingLoop::decide(const EnvStep& s) {
+  agent_->choose(eval_episode_, step_, action_.data());
+  if (!eval_episode_) learn_pending_ = true;  // update(step_) before the step count moves on
+  keep_observation(s);
   episode_actions_.insert(episode_actions_.end(), action_.data(), action_.data() + action_size());
   print_progress(false);
   return Request::kAct;
@@ -444,8 +499,8 @@ TrainingLoop::Request TrainingLoop::decide(const float* observation) {
 void TrainingLoop::learn() {
   if (!learn_pending_) return;
   learn_pending_ = false;
-  if (config_.ntk_every > 0 && step_ >= config_.sac.num_seed_steps && updates_ >= next_ntk_ &&
-      agent_->replay().size() > 0)
+  if (monitors_ntk() && step_ >= config_.sac.num_seed_steps && updates_ >= next_ntk_ &&
+      agent_->replay_size() > 0)
     record_ntk();
   UpdateStats stats;
   if (agent_->update(step_, &stats)) {
@@ -511,7 +566,7 @@ TrainingLoop::Request TrainingLoop::end_episode(bool cut) {
   if (!eval_episode_ && step_ >= config_.steps) {
     done_ = true;
     // The last row: the final critic (critic.safetensors), unless the last row measured it.
-    if (config_.ntk_every > 0 && probe_ && updates_ > next_ntk_ - config_.ntk_every) record_ntk();
+    if (monitors_ntk() && probe_ && updates_ > next_ntk_ - config_.ntk_every) record_ntk();
     if (files_) save_checkpoint();
     print_progress(true);
     return Request::kDone;
@@ -557,12 +612,12 @@ void TrainingLoop::write_train_row() {
 
 void TrainingLoop::record_ntk() {
   if (!probe_) {
-    probe_ = draw_ntk_probe(agent_->replay(), config_.ntk_probe, config_.seed);
+    probe_ = draw_ntk_probe(agent().replay(), config_.ntk_probe, config_.seed);
     if (files_)
       save_ntk_probe((fs::path(config_.out) / "ntk_probe.safetensors").string(), *probe_,
                      config_.task);
   }
-  NtkRecord r = measure_ntk(*agent_, *probe_);
+  NtkRecord r = measure_ntk(agent(), *probe_);
   r.step = step_;
   r.updates = updates_;
   while (next_ntk_ <= updates_) next_ntk_ += config_.ntk_every;
@@ -623,29 +678,31 @@ std::string TrainingLoop::save_checkpoint() {
   put("episode_step", length);
   if (length) {
     st.add("loop.episode_actions", {length, a}, episode_actions_.data());
-    st.add("loop.last_obs", {shape_.obs_dim},
+    st.add("loop.last_obs", {std::int64_t(last_obs_.size())},
            replaying() ? replay_last_obs_.data() : last_obs_.data());
   }
   const std::map<std::string, std::string> extra{{"task", config_.task},
                                                  {"step", std::to_string(step_)}};
-  nn::SafeTensors actor;
-  actor.metadata = extra;
-  agent_->actor().add_to(actor);
 
   // All three staged, then renamed (the checkpoint last): a failed write (a full disk) leaves the
   // previous three as they were, never a critic older or newer than its checkpoint.
   const fs::path out(config_.out);
   auto staged = [&](const char* name) { return (out / (std::string(name) + kStaged)).string(); };
   try {
-    save_critic(staged("critic.safetensors"), agent_->critic(), extra);
-    nn::save_safetensors(staged("actor.safetensors"), actor);
+    if (state_) {
+      save_critic(staged("critic.safetensors"), agent().critic(), extra);
+      nn::SafeTensors actor;
+      actor.metadata = extra;
+      agent().actor().add_to(actor);
+      nn::save_safetensors(staged("actor.safetensors"), actor);
+    }
     nn::save_safetensors(staged("checkpoint.safetensors"), st);
   } catch (...) {
     std::error_code ec;
-    for (const char* name : kCheckpointFiles) fs::remove(staged(name), ec);
+    for (const char* name : checkpoint_files()) fs::remove(staged(name), ec);
     throw;
   }
-  for (const char* name : kCheckpointFiles) fs::rename(staged(name), out / name);
+  for (const char* name : checkpoint_files()) fs::rename(staged(name), out / name);
   return checkpoint_path();
 }
 
@@ -671,12 +728,16 @@ void TrainingLoop::print_progress(bool force) {
   last_progress_step_ = step_;
 }
 
-TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat) {
-  return TaskShape{name, task.obs_dim(), task.action_dim(), task.episode_length(), action_repeat};
+TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat,
+                   int image_size) {
+  return TaskShape{name,          task.obs_dim(), task.action_dim(), task.episode_length(),
+                   action_repeat, image_size};
 }
 
 bool run_in_process(TrainingLoop& loop, tasks::Task& task, const std::function<bool()>& stop) {
   Eigen::VectorXf action(task.action_dim());
+  const int size = loop.config().pixels ? loop.config().pixel.image_size : 0;
+  std::vector<std::uint8_t> frame(std::size_t(3 * size * size));
   auto request = loop.begin();
   while (request != TrainingLoop::Request::kDone) {
     EnvStep s;
@@ -692,6 +753,13 @@ bool run_in_process(TrainingLoop& loop, tasks::Task& task, const std::function<b
       s.episode_over = r.episode_over();
     }
     s.observation = task.observation().data();
+    if (size > 0) {  // HWC rows top-down to CHW, as dmc2gym's pixel wrapper transposes
+      const std::uint8_t* rgb = task.render(size, size).rgb.data();
+      for (int c = 0; c < 3; ++c)
+        for (int i = 0; i < size * size; ++i)
+          frame[std::size_t(c * size * size + i)] = rgb[i * 3 + c];
+      s.frame = frame.data();
+    }
     request = loop.on_step(s);
     loop.learn();  // pytorch_sac's order: the action, the update, then the environment's step
     if (stop && request != TrainingLoop::Request::kDone && stop()) {

@@ -168,6 +168,24 @@ TEST_F(Checkpoint, DoublePrecisionTensorsConvert) {
   EXPECT_EQ(back.parameters(), net_.parameters());
 }
 
+TEST_F(Checkpoint, BytesRoundTripAndAreNeverReadAsFloats) {
+  std::vector<std::uint8_t> frames(2 * 3 * 5);
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = std::uint8_t(i * 37);
+  SafeTensors st;
+  st.add("replay.frames", {2, 3, 5}, frames.data());
+  save_safetensors(path_, st);
+  const SafeTensors back = load_safetensors(path_);
+  std::vector<std::uint8_t> read(frames.size());
+  back.read("replay.frames", {2, 3, 5}, read.data());
+  EXPECT_EQ(read, frames);
+  float f[30];
+  EXPECT_THROW(back.read("replay.frames", {2, 3, 5}, f), CheckpointError);
+  EXPECT_THROW(back.read("replay.frames", {6, 5}, read.data()), CheckpointError);
+  SafeTensors floats;
+  floats.add("x", {2}, f);
+  EXPECT_THROW(floats.read("x", {2}, read.data()), CheckpointError);
+}
+
 TEST_F(Checkpoint, ShapeWhoseByteCountWrapsIsRefused) {
   // 2^62 x 4 elements of 4 bytes wrap to 0 bytes in 64 bits.
   expect_error(

@@ -119,6 +119,34 @@ TEST(FrameReplayBuffer, StoresEachFrameOnce) {
   EXPECT_EQ(buffer.observation_size(), 9 * 84 * 84);
 }
 
+// A wrapped buffer saved mid-episode and loaded into a fresh one samples the same batches and
+// goes on the same way (a resumed run's replay); another capacity is refused.
+TEST(FrameReplayBuffer, SavedAndLoadedIsTheSameBuffer) {
+  FrameReplayBuffer buffer(kFrame, 3, 1, 25);
+  fill(buffer, 4, 9);  // 40 frames: wrapped
+  buffer.begin_episode(frame(200).data());
+  const float a = 7;
+  buffer.add(&a, 7, 1, frame(201).data());
+  nn::SafeTensors st;
+  buffer.save(st, "replay.");
+  FrameReplayBuffer loaded(kFrame, 3, 1, 25);
+  loaded.load(st, "replay.");
+  EXPECT_EQ(loaded.size(), buffer.size());
+  for (FrameReplayBuffer* b : {&buffer, &loaded}) b->add(&a, 8, 1, frame(202).data());
+  Batch x, y;
+  x.resize(64, buffer.observation_size(), 1);
+  y.resize(64, buffer.observation_size(), 1);
+  Rng r1(3), r2(3);
+  buffer.sample(x, r1);
+  loaded.sample(y, r2);
+  EXPECT_EQ(x.obs, y.obs);
+  EXPECT_EQ(x.next_obs, y.next_obs);
+  EXPECT_EQ(x.action, y.action);
+  EXPECT_EQ(x.reward, y.reward);
+  FrameReplayBuffer other(kFrame, 3, 1, 30);
+  EXPECT_THROW(other.load(st, "replay."), nn::CheckpointError);
+}
+
 TEST(FrameReplayBuffer, BadUseIsAnError) {
   EXPECT_THROW(FrameReplayBuffer(kFrame, 3, 1, 3), std::invalid_argument);  // capacity <= stack
   EXPECT_THROW(FrameReplayBuffer({0, 2, 2}, 3, 1, 10), std::invalid_argument);

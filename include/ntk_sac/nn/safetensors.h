@@ -19,7 +19,7 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class DType { kF32, kF64 };
+enum class DType { kF32, kF64, kU8 };
 
 struct Tensor {
   DType dtype = DType::kF32;
@@ -35,6 +35,11 @@ class SafeTensors {
 
   void add(const std::string& name, const std::vector<std::int64_t>& shape, const float* data);
   void add(const std::string& name, const std::vector<std::int64_t>& shape, const double* data);
+  /// Bytes (U8), e.g. 8-bit frames; read back only as bytes.
+  void add(const std::string& name, const std::vector<std::int64_t>& shape,
+           const std::uint8_t* data);
+  void read(const std::string& name, const std::vector<std::int64_t>& shape,
+            std::uint8_t* dst) const;
   bool contains(const std::string& name) const { return tensors_.count(name) != 0; }
   const std::map<std::string, Tensor>& tensors() const { return tensors_; }
   /// Copies tensor `name` into dst (converting F64 <-> F32), checking it exists with `shape`.

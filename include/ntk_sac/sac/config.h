@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ntk_sac/nn/conv.h"
 #include "ntk_sac/nn/mlp.h"
 
 namespace YAML {
@@ -56,10 +57,43 @@ struct SacConfig {
   void validate() const;
 };
 
+/// Pixel SAC as SAC+AE (sac/pixel_agent.h): pytorch_sac_ae's train.py defaults, except the replay
+/// capacity (see below).
+struct PixelSacConfig {
+  int image_size = 84;  ///< square RGB frames
+  int frame_stack = 3;
+  int filters = 32;
+  std::vector<int> strides{2, 1, 1, 1};
+  int feature_dim = 50;
+  std::vector<int> hidden{1024, 1024};
+  bool decoder = true;  ///< SAC+AE; false: pixel SAC without the decoder
+
+  int batch_size = 128;
+  double discount = 0.99;
+  double init_temperature = 0.1;
+  double actor_lr = 1e-3, actor_beta1 = 0.9;
+  double critic_lr = 1e-3, critic_beta1 = 0.9;
+  double encoder_lr = 1e-3, decoder_lr = 1e-3;
+  double alpha_lr = 1e-4, alpha_beta1 = 0.5;
+  double decoder_weight_decay = 1e-7, decoder_latent_lambda = 1e-6;
+  double critic_tau = 0.01, encoder_tau = 0.05;
+  int actor_update_frequency = 2, critic_target_update_frequency = 2, decoder_update_frequency = 1;
+  double log_std_min = -10, log_std_max = 2;
+  /// Frames kept (SAC-AE keeps 1e6 transitions of two 9x84x84 stacks; 1e5 single frames are 2 GB).
+  std::int64_t replay_capacity = 100000;
+  std::int64_t init_steps = 1000;  ///< uniform random actions, no updates before
+
+  nn::ImageShape frame() const { return {3, image_size, image_size}; }
+  nn::ImageShape observation() const { return {3 * frame_stack, image_size, image_size}; }
+  /// Throws std::invalid_argument naming the first bad setting.
+  void validate() const;
+};
+
 /// A training run (sac/training_loop.h): the agent and the loop around it.
 struct TrainConfig {
   std::string task;
-  int action_repeat = 1;
+  /// 0 (auto): 1 for state runs, the task's PlaNet value for pixel runs (resolve_action_repeat()).
+  int action_repeat = 0;
   std::int64_t steps = 1000000;
   std::uint64_t seed = 1;
   std::string out;
@@ -74,8 +108,13 @@ struct TrainConfig {
   double progress_seconds = 10;
   int threads = 0;  ///< 0: default_threads(sac)
   SacConfig sac;
+  /// Train from frames of the task's camera with the pixel agent (`pixel`), not from the state.
+  bool pixels = false;
+  PixelSacConfig pixel;
 
   void validate() const;
+  /// The pixel agent's settings: `pixel` with this run's discount and init_temperature.
+  PixelSacConfig pixel_agent() const;
   int resolved_threads() const;
 };
 

@@ -11,8 +11,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "ntk_sac/nn/conv.h"
+#include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/replay_buffer.h"
 
 namespace ntk_sac::sac {
@@ -38,6 +40,13 @@ class FrameReplayBuffer {
   std::size_t bytes_per_frame() const;
   /// The stack ending at frame number f (whose frames must be stored), as floats / 255.
   void stack_at(std::int64_t f, float* out) const;
+
+  /// The stored frames in age order under `prefix` (frames as U8 [n, C, H, W], action, reward,
+  /// not_done_no_max, starts_transition, episode_offset: frames back to the episode's first) and
+  /// the counters in metadata; load() restores exactly that state, or throws nn::CheckpointError
+  /// naming what does not fit this buffer.
+  void save(nn::SafeTensors& st, const std::string& prefix) const;
+  void load(const nn::SafeTensors& st, const std::string& prefix);
 
  private:
   std::int64_t slot(std::int64_t f) const { return f % capacity_; }

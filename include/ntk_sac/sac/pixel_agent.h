@@ -30,37 +30,6 @@
 
 namespace ntk_sac::sac {
 
-/// pytorch_sac_ae's train.py defaults, except the replay capacity (see below).
-struct PixelSacConfig {
-  int image_size = 84;  ///< square RGB frames
-  int frame_stack = 3;
-  int filters = 32;
-  std::vector<int> strides{2, 1, 1, 1};
-  int feature_dim = 50;
-  std::vector<int> hidden{1024, 1024};
-  bool decoder = true;  ///< SAC+AE; false: pixel SAC without the decoder
-
-  int batch_size = 128;
-  double discount = 0.99;
-  double init_temperature = 0.1;
-  double actor_lr = 1e-3, actor_beta1 = 0.9;
-  double critic_lr = 1e-3, critic_beta1 = 0.9;
-  double encoder_lr = 1e-3, decoder_lr = 1e-3;
-  double alpha_lr = 1e-4, alpha_beta1 = 0.5;
-  double decoder_weight_decay = 1e-7, decoder_latent_lambda = 1e-6;
-  double critic_tau = 0.01, encoder_tau = 0.05;
-  int actor_update_frequency = 2, critic_target_update_frequency = 2, decoder_update_frequency = 1;
-  double log_std_min = -10, log_std_max = 2;
-  /// Frames kept (SAC-AE keeps 1e6 transitions of two 9x84x84 stacks; 1e5 single frames are 2 GB).
-  std::int64_t replay_capacity = 100000;
-  std::int64_t init_steps = 1000;  ///< uniform random actions, no updates before
-
-  nn::ImageShape frame() const { return {3, image_size, image_size}; }
-  nn::ImageShape observation() const { return {3 * frame_stack, image_size, image_size}; }
-  /// Throws std::invalid_argument naming the first bad setting.
-  void validate() const;
-};
-
 struct PixelUpdateStats : UpdateStats {
   double reconstruction_loss = 0;  ///< MSE(rec, target)
   double latent_loss = 0;          ///< mean(|h|^2 / 2), before decoder_latent_lambda
@@ -82,6 +51,7 @@ class PixelSacAgent {
   /// Uniform in [-1, 1] while step < init_steps, else a sample.
   void explore(const float* obs, std::int64_t step, float* action);
   FrameReplayBuffer& replay() { return replay_; }
+  const FrameReplayBuffer& replay() const { return replay_; }
   /// One SAC+AE update on a sampled batch; false (nothing done) while step < init_steps.
   bool update(std::int64_t step, PixelUpdateStats* stats = nullptr);
 

@@ -44,6 +44,13 @@ std::optional<double> fourier_scale_preset(const std::string& task);
 /// training run does it before building its agent, a study for each of its runs.
 void resolve_fourier_scales(TrainConfig& config);
 
+/// The action repeat of pixel runs on `task` (PlaNet's protocol): `pixels: {action_repeat: N}` in
+/// config/tasks/<task>.yaml, if the file has one; std::invalid_argument naming a bad file.
+std::optional<int> pixel_action_repeat_preset(const std::string& task);
+/// Replaces action_repeat 0 (auto): 1 for a state run, the task's preset for a pixel run (an
+/// invalid_argument naming the task when it has none). Before a task is made for the run.
+void resolve_action_repeat(TrainConfig& config);
+
 /// The settings as a markdown table (docs/settings.md): name, CLI option, default, help.
 std::string settings_markdown();
 

@@ -40,6 +40,7 @@
 
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/config.h"
+#include "ntk_sac/sac/loop_agent.h"
 #include "ntk_sac/sac/ntk_monitor.h"
 
 namespace ntk_sac::tasks {
@@ -48,21 +49,11 @@ class Task;
 
 namespace ntk_sac::sac {
 
-/// What the environment shows the loop: the first observation of an episode, or the observation
-/// after the loop's last action with that step's reward and flags.
-struct EnvStep {
-  const float* observation = nullptr;  ///< obs_dim values
-  double reward = 0;                   ///< of the step that led here (0 after a reset)
-  bool first = false;                  ///< right after a reset
-  bool terminal = false;               ///< a true terminal state (no bootstrap)
-  bool episode_over = false;           ///< terminal, time limit or unstable
-  bool unstable = false;               ///< the simulation failed: drop this transition
-};
-
 /// The task the loop trains on (from tasks::Task or from the simulator's task_info).
 struct TaskShape {
   std::string name;
   int obs_dim = 0, action_dim = 0, episode_length = 0, action_repeat = 1;
+  int image_size = 0;  ///< pixel runs: the frames are 3 x image_size x image_size
 };
 
 /// One finished episode (episodes.csv).
@@ -135,7 +126,10 @@ class TrainingLoop {
   std::int64_t updates() const { return updates_; }
   const TrainConfig& config() const { return config_; }
   const TaskShape& shape() const { return shape_; }
-  SacAgent& agent() { return *agent_; }
+  /// The state agent; a logic_error in a pixel run.
+  SacAgent& agent();
+  /// The pixel agent; a logic_error in a state run.
+  PixelLoopAgent& pixel_agent();
   std::optional<EvalRecord> last_eval() const { return last_eval_; }
   std::string checkpoint_path() const;
 
@@ -144,11 +138,18 @@ class TrainingLoop {
 
  private:
   std::size_t action_size() const { return std::size_t(shape_.action_dim); }
+  /// Floats of an observation as the loop keeps it (last_obs_): the state, or a frame's bytes.
+  std::size_t observation_size() const;
+  void keep_observation(const EnvStep& s);
+  bool same_observation(const EnvStep& s, const std::vector<float>& kept) const;
+  /// The NTK monitor measures state critics only.
+  bool monitors_ntk() const { return config_.ntk_every > 0 && !config_.pixels; }
+  std::vector<const char*> checkpoint_files() const;
   void check_run_directory(bool has_checkpoint);
   void start_fresh();
   void resume();
   Request after_action(const EnvStep& step);
-  Request decide(const float* observation);
+  Request decide(const EnvStep& step);
   Request end_episode(bool cut);
   void start_episode(std::int64_t episode);
   void write_train_row();
@@ -160,8 +161,10 @@ class TrainingLoop {
   TrainConfig config_;
   TaskShape shape_;
   std::ostream* progress_;
-  std::unique_ptr<SacAgent> agent_;
-  bool files_ = false;  ///< config.out given: write the run directory
+  std::unique_ptr<LoopAgent> agent_;
+  StateLoopAgent* state_ = nullptr;  ///< agent_ in a state run, else null
+  PixelLoopAgent* pixel_ = nullptr;  ///< agent_ in a pixel run, else null
+  bool files_ = false;               ///< config.out given: write the run directory
   bool resumed_ = false;
 
   // Loop state: all of it in the checkpoint.
@@ -200,11 +203,15 @@ class TrainingLoop {
   std::int64_t last_progress_step_ = 0, last_row_step_ = 0;
 };
 
-/// The loop's task: `config.task` with its action repeat, as `ntk_sac train` drives it.
-TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat);
+/// The loop's task: `config.task` with its action repeat (and for a pixel run the frames'
+/// size), as `ntk_sac train` drives it.
+TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat,
+                   int image_size = 0);
 
 /// Runs `loop` on an in-process task (made with the loop's action repeat) until it is done (true),
-/// or until `stop` answers true after a step (false: a checkpoint is saved first).
+/// or until `stop` answers true after a step (false: a checkpoint is saved first). A pixel run
+/// sees frames of the task's camera (image_size square, RGB, channels first: dmc2gym's pixel
+/// wrapper), rendered after each reset and step.
 bool run_in_process(TrainingLoop& loop, tasks::Task& task, const std::function<bool()>& stop = {});
 
 }  // namespace ntk_sac::sac

@@ -1,0 +1,211 @@
+// Pixel SAC+AE through the one training loop on frames of the task's camera: a short run end to
+// end, interrupted and resumed as the same run bit for bit, and bad input refused before any work.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "ntk_sac/nn/safetensors.h"
+#include "ntk_sac/sac/settings.h"
+#include "ntk_sac/sac/training_loop.h"
+#include "ntk_sac/tasks/task.h"
+
+namespace ntk_sac::sac {
+namespace {
+namespace fs = std::filesystem;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("ntk_sac_test_pixels_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+// cartpole_balance from 16x16 frames at its PlaNet action repeat (8): episodes of 125 agent steps,
+// so 300 steps are two whole training episodes and one cut, each followed by an evaluation.
+TrainConfig tiny(const fs::path& out) {
+  TrainConfig c;
+  c.task = "cartpole_balance";
+  c.pixels = true;
+  c.steps = 300;
+  c.seed = 5;
+  c.out = out.string();
+  c.eval_every = 125;
+  c.eval_episodes = 1;
+  c.checkpoint_every = 1000;
+  c.log_every = 25;
+  c.threads = 1;
+  c.pixel.image_size = 16;
+  c.pixel.filters = 4;
+  c.pixel.feature_dim = 8;
+  c.pixel.hidden = {16};
+  c.pixel.batch_size = 8;
+  c.pixel.replay_capacity = 1000;
+  c.pixel.init_steps = 40;
+  return c;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string without_wall_time(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+std::unique_ptr<tasks::Task> task_for(TrainConfig& c) {
+  resolve_action_repeat(c);
+  tasks::TaskOptions options;
+  options.action_repeat = c.action_repeat;
+  return tasks::make_task(c.task, options);
+}
+
+bool session(TrainConfig c, const std::function<bool(TrainingLoop&)>& stop = {}) {
+  auto task = task_for(c);
+  TrainingLoop loop(c, shape_of(*task, c.task, c.action_repeat, c.pixel.image_size));
+  return run_in_process(loop, *task, [&] { return stop && stop(loop); });
+}
+
+// The first message of what `make` throws.
+template <typename F>
+std::string error_of(F make) {
+  try {
+    make();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
+  const fs::path dir = fresh_dir("run");
+  ASSERT_TRUE(session(tiny(dir)));
+  std::istringstream eval(read(dir / "eval.csv"));
+  std::string line;
+  std::getline(eval, line);
+  EXPECT_EQ(line, "step,mean_return,return_1");
+  std::vector<long> steps;
+  while (std::getline(eval, line)) steps.push_back(std::stol(line));
+  EXPECT_EQ(steps, (std::vector<long>{125, 250, 300}));
+  EXPECT_NE(read(dir / "config.yaml").find("action_repeat: 8"), std::string::npos);
+  EXPECT_NE(read(dir / "config.yaml").find("pixels: true"), std::string::npos);
+  // 300 steps, a row every 25; updates from step 40 on move the critic loss off zero.
+  std::istringstream train(read(dir / "train.csv"));
+  int rows = 0;
+  double last_loss = 0;
+  std::getline(train, line);
+  while (std::getline(train, line)) {
+    ++rows;
+    std::stringstream row(line);
+    std::vector<std::string> f;
+    for (std::string x; std::getline(row, x, ',');) f.push_back(x);
+    last_loss = std::stod(f[3]);
+  }
+  EXPECT_EQ(rows, 12);
+  EXPECT_GT(last_loss, 0);
+  const nn::SafeTensors st = nn::load_safetensors((dir / "checkpoint.safetensors").string());
+  EXPECT_EQ(st.meta("format"), "ntk_sac.pixel_sac_agent");
+  EXPECT_TRUE(st.contains("critic.encoder.convs.0.weight"));
+  EXPECT_TRUE(st.contains("decoder.deconvs.0.weight"));
+  // Every training step stored one frame, and each episode its first.
+  EXPECT_EQ(st.tensors().at("replay.frames").shape, (std::vector<std::int64_t>{303, 3, 16, 16}));
+  EXPECT_FALSE(fs::exists(dir / "critic.safetensors"));  // state critic files only
+  EXPECT_FALSE(fs::exists(dir / "ntk.csv"));             // the monitor measures state critics
+  fs::remove_all(dir);
+}
+
+TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
+  const fs::path a = fresh_dir("straight"), b = fresh_dir("resumed");
+  ASSERT_TRUE(session(tiny(a)));
+  // Mid training episode after updates began, then mid evaluation, then to the end.
+  int calls = 0;
+  EXPECT_FALSE(session(tiny(b), [&](TrainingLoop&) { return ++calls == 97; }));
+  int at_250 = 0;  // observations seen at step 250: the evaluation after the second episode
+  EXPECT_FALSE(session(tiny(b), [&](TrainingLoop& loop) {
+    return loop.step() == 250 && !loop.replaying() && ++at_250 == 60;
+  }));
+  ASSERT_TRUE(session(tiny(b)));
+  for (const char* csv : {"eval.csv", "train.csv"}) EXPECT_EQ(read(a / csv), read(b / csv)) << csv;
+  EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
+            without_wall_time(read(b / "episodes.csv")));
+  const nn::SafeTensors x = nn::load_safetensors((a / "checkpoint.safetensors").string());
+  const nn::SafeTensors y = nn::load_safetensors((b / "checkpoint.safetensors").string());
+  for (const char* name : {"critic.encoder.convs.0.weight", "critic.Q1.trunk.0.weight",
+                           "actor.trunk.2.weight", "decoder.fc.weight", "replay.frames"})
+    EXPECT_EQ(x.tensors().at(name).bytes, y.tensors().at(name).bytes) << name;
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
+  const fs::path pixel_dir = fresh_dir("bad_pixel"), state_dir = fresh_dir("bad_state");
+  TrainConfig pixel = tiny(pixel_dir);
+  pixel.steps = 60;
+  ASSERT_TRUE(session(pixel));
+  TrainConfig state = pixel;
+  state.pixels = false;
+  state.action_repeat = 8;
+  state.out = state_dir.string();
+  state.sac.hidden = {8};
+  state.sac.batch_size = 8;
+  state.sac.num_seed_steps = 20;
+  state.ntk_every = 0;
+  ASSERT_TRUE(session(state));
+
+  // The same directory with other settings: the differences named.
+  TrainConfig other_stack = pixel;
+  other_stack.pixel.frame_stack = 4;
+  EXPECT_NE(error_of([&] { session(other_stack); }).find("frame_stack: saved 3, given 4"),
+            std::string::npos);
+  TrainConfig as_state = pixel;
+  as_state.pixels = false;
+  EXPECT_NE(error_of([&] { session(as_state); }).find("pixels: saved true, given false"),
+            std::string::npos);
+  // A checkpoint of the other kind under the run's own settings.
+  const fs::path swapped = fresh_dir("swapped");
+  fs::create_directories(swapped);
+  fs::copy_file(state_dir / "config.yaml", swapped / "config.yaml");
+  for (const char* csv : {"eval.csv", "train.csv", "episodes.csv"})
+    fs::copy_file(state_dir / csv, swapped / csv);
+  fs::copy_file(pixel_dir / "checkpoint.safetensors", swapped / "checkpoint.safetensors");
+  state.out = swapped.string();
+  EXPECT_NE(error_of([&] { session(state); }).find("a pixel SAC agent's checkpoint"),
+            std::string::npos);
+  fs::remove(swapped / "checkpoint.safetensors");
+  fs::copy_file(state_dir / "checkpoint.safetensors", swapped / "checkpoint.safetensors");
+  fs::copy_file(pixel_dir / "config.yaml", swapped / "config.yaml",
+                fs::copy_options::overwrite_existing);
+  pixel.out = swapped.string();
+  EXPECT_NE(error_of([&] { session(pixel); }).find("not a pixel SAC agent"), std::string::npos);
+
+  // Frames of another size than the settings', a critic file, a task without a preset.
+  const fs::path fresh_out = fresh_dir("fresh");
+  TrainConfig fresh = tiny(fresh_out);
+  auto task = task_for(fresh);
+  EXPECT_NE(error_of([&] {
+              TrainingLoop loop(fresh, shape_of(*task, fresh.task, 8, 84));
+            }).find("image_size: the settings give 16 but the environment's frames are 84"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(fresh_out));  // refused before the run directory was made
+  fresh.critic_init = (state_dir / "critic.safetensors").string();
+  EXPECT_NE(error_of([&] { fresh.validate(); }).find("critic_init: a pixel run"),
+            std::string::npos);
+  TrainConfig pendulum = tiny(fresh_dir("pendulum"));
+  pendulum.task = "pendulum_swingup";
+  EXPECT_NE(error_of([&] {
+              resolve_action_repeat(pendulum);
+            }).find("no pixel action repeat for task 'pendulum_swingup'"),
+            std::string::npos);
+  for (const fs::path& d : {pixel_dir, state_dir, swapped}) fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace ntk_sac::sac
