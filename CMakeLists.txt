@@ -249,6 +249,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME load_pytorch_sac COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_load_pytorch_sac.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(load_pytorch_sac PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  # A pixel agent's checkpoint into pytorch_sac_ae's modules, outputs compared on the same frames.
+  add_test(NAME load_pytorch_sac_ae COMMAND bash
+    ${PROJECT_SOURCE_DIR}/test/cli/test_load_pytorch_sac_ae.sh $<TARGET_FILE:ntk_sac_cli>
+    ${PROJECT_SOURCE_DIR})
+  set_tests_properties(load_pytorch_sac_ae PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})

@@ -43,6 +43,32 @@ critic_target_update_frequency: 2  # updates per soft target update
 replay_capacity: 1000000  # replay buffer capacity in transitions
 num_seed_steps: 5000  # uniform random actions and no updates for this many first steps
 parallel_critics: true  # with 2+ threads, Q1 and Q2 on one thread each (false: one after the other on all threads)
+pixels: false  # train SAC+AE from frames of the task's camera (pytorch_sac_ae) instead of the state
+image_size: 84  # pixels: square RGB frames of this many pixels a side
+frame_stack: 3  # pixels: frames stacked along the channels per observation
+decoder: pixel  # pixels: pixel (SAC+AE: the decoder's reconstruction loss trains the encoder too) or none (pixel SAC without it)
+pixel_hidden: 1024,1024  # pixels: hidden widths of the actor trunk and of each Q head
+pixel_feature_dim: 50  # pixels: the encoder's output features (fc, LayerNorm, tanh)
+pixel_batch_size: 128  # pixels: transitions per update
+pixel_actor_lr: 0.001  # pixels: actor learning rate (Adam)
+pixel_critic_lr: 0.001  # pixels: learning rate of the critic and its encoder (Adam)
+pixel_encoder_lr: 0.001  # pixels: learning rate of the encoder's reconstruction step (Adam)
+pixel_decoder_lr: 0.001  # pixels: decoder learning rate (Adam)
+pixel_alpha_lr: 0.0001  # pixels: temperature learning rate (Adam)
+pixel_actor_beta1: 0.9  # pixels: actor Adam beta1 (beta2 0.999)
+pixel_critic_beta1: 0.9  # pixels: critic and encoder Adam beta1 (beta2 0.999)
+pixel_alpha_beta1: 0.5  # pixels: temperature Adam beta1 (beta2 0.999)
+pixel_critic_tau: 0.01  # pixels: soft target update coefficient of the Q heads
+pixel_encoder_tau: 0.05  # pixels: soft target update coefficient of the encoder
+pixel_actor_update_frequency: 2  # pixels: updates per actor and temperature update
+pixel_target_update_frequency: 2  # pixels: updates per soft target update
+decoder_update_frequency: 1  # pixels: updates per decoder update
+decoder_latent_lambda: 1e-06  # pixels: weight of the latent L2 penalty mean(|h|^2 / 2)
+decoder_weight_decay: 1e-07  # pixels: the decoder Adam's weight decay
+pixel_log_std_min: -1e+01  # pixels: lower bound of the actor's log standard deviation
+pixel_log_std_max: 2  # pixels: upper bound of the actor's log standard deviation
+pixel_replay_capacity: 100000  # pixels: frames the replay buffer keeps (each stored once, 8-bit)
+pixel_init_steps: 1000  # pixels: uniform random actions and no updates for this many steps
 # --- settings end
 # agent_node only
 autostart: true  # false: wait for ~start or ~load_critic before acting

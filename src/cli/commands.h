@@ -13,6 +13,7 @@ void add_task_commands(CLI::App& app);      // task_commands.cpp: tasks, rollout
 void add_train_commands(CLI::App& app);     // train_commands.cpp: train (SAC)
 void add_pretrain_commands(CLI::App& app);  // pretrain_commands.cpp: collect, pretrain, ntk
 void add_study_commands(CLI::App& app);     // study_commands.cpp: study plan, run, run-one, report
+void add_pixel_commands(CLI::App& app);     // pixel_commands.cpp: pixel-outputs
 
 /// Exit statuses of `ntk_sac` (main.cpp): 0 done; 1 failed during the work (e.g. a write error,
 /// a diverged pretraining); 2 a usage error, reported before any work (a bad option or value, an

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   ntk_sac::cli::add_train_commands(app);
   ntk_sac::cli::add_pretrain_commands(app);
   ntk_sac::cli::add_study_commands(app);
+  ntk_sac::cli::add_pixel_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

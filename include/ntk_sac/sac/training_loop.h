@@ -9,6 +9,8 @@
 // eval_every, and after the last one (training stops mid-episode at `steps`: the episode is cut),
 // eval_episodes deterministic episodes (tanh(mu)), neither stored nor counted as training steps.
 // Order per training step, as pytorch_sac: choose the action, update (learn()), step the task.
+// The agent is a LoopAgent (loop_agent.h): the state agent, or with `pixels` the SAC+AE agent on
+// frames of the task's camera (no critic files, critic_init or ntk.csv for it: state critics only).
 //
 // The run directory (docs/sac.md):
 //   config.yaml              every setting (sac/settings.h), each with its help

@@ -1,0 +1,250 @@
+#!/usr/bin/python3
+"""Loads a pixel SAC+AE checkpoint of ntk_sac into pytorch_sac_ae's modules and checks that they
+compute what ntk_sac computed on the same frames.
+
+The modules are pytorch_sac_ae's (encoder.py PixelEncoder, decoder.py PixelDecoder, sac_ae.py
+Actor, QFunction, Critic), rebuilt here with the same module names: encoder.convs.N, encoder.fc,
+encoder.ln; Critic.Q1/Q2.trunk; Actor.trunk; PixelDecoder.fc, deconvs.N. Each of critic,
+critic_target, actor and decoder loads its part of the checkpoint (`checkpoint.safetensors` of
+`ntk_sac train --pixels`) with load_state_dict(strict=True). Given the output of
+`ntk_sac pixel-outputs` (a batch of the checkpoint's replay buffer with the noises it drew), it
+recomputes, as sac_ae.py does, the deterministic actions, the critic target, the critic, actor and
+alpha losses and the decoder's reconstruction and latent losses, and compares them.
+
+  scripts/load_pytorch_sac_ae.py RUN/checkpoint.safetensors [OUTPUTS.safetensors] [--tolerance 1e-4]
+Needs Debian's python3-torch. Exit status: 0 loaded (and equal), 1 an output differs, 2 the file
+does not fit.
+"""
+import argparse
+import json
+import math
+import struct
+import sys
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+def read_safetensors(path):
+    raw = open(path, "rb").read()
+    (n,) = struct.unpack("<Q", raw[:8])
+    header = json.loads(raw[8:8 + n])
+    meta = header.pop("__metadata__", {})
+    data = raw[8 + n:]
+    dtypes = {"F32": torch.float32, "F64": torch.float64, "U8": torch.uint8}
+    tensors = {}
+    for name, t in header.items():
+        begin, end = t["data_offsets"]
+        if begin == end:
+            tensors[name] = torch.zeros(t["shape"], dtype=dtypes[t["dtype"]])
+            continue
+        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
+                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
+    return tensors, meta
+
+
+def conv_out(size, strides):
+    for s in strides:
+        size = (size - 3) // s + 1
+    return size
+
+
+class PixelEncoder(nn.Module):
+    """encoder.py: convs (3x3, the first of stride 2), fc, LayerNorm, tanh; obs / 255 first."""
+
+    def __init__(self, obs_shape, feature_dim, strides, num_filters):
+        super().__init__()
+        self.convs = nn.ModuleList([nn.Conv2d(obs_shape[0], num_filters, 3, stride=strides[0])])
+        for s in strides[1:]:
+            self.convs.append(nn.Conv2d(num_filters, num_filters, 3, stride=s))
+        out = conv_out(obs_shape[-1], strides)
+        self.fc = nn.Linear(num_filters * out * out, feature_dim)
+        self.ln = nn.LayerNorm(feature_dim)
+
+    def forward(self, obs, detach=False):
+        h = obs / 255.
+        for conv in self.convs:
+            h = torch.relu(conv(h))
+        h = h.reshape(h.size(0), -1)
+        if detach:
+            h = h.detach()
+        return torch.tanh(self.ln(self.fc(h)))
+
+
+def trunk(inputs, hidden, outputs):
+    layers, width = [], inputs
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.ReLU()]
+        width = h
+    layers.append(nn.Linear(width, outputs))
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """sac_ae.py Actor: encoder, trunk -> (mu, log_std), log_std squashed into [min, max]."""
+
+    def __init__(self, obs_shape, action_dim, hidden, feature_dim, strides, num_filters,
+                 log_std_min, log_std_max):
+        super().__init__()
+        self.encoder = PixelEncoder(obs_shape, feature_dim, strides, num_filters)
+        self.trunk = trunk(feature_dim, hidden, 2 * action_dim)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+
+    def forward(self, obs, noise, detach_encoder=False):
+        mu, log_std = self.trunk(self.encoder(obs, detach=detach_encoder)).chunk(2, dim=-1)
+        log_std = torch.tanh(log_std)
+        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (log_std + 1)
+        pi = mu + noise * log_std.exp()  # noise: sac_ae.py draws it as torch.randn_like(mu)
+        log_pi = (-0.5 * noise.pow(2) - log_std).sum(-1, keepdim=True) \
+            - 0.5 * math.log(2 * math.pi) * noise.size(-1)
+        mu, pi = torch.tanh(mu), torch.tanh(pi)
+        log_pi = log_pi - torch.log(F.relu(1 - pi.pow(2)) + 1e-6).sum(-1, keepdim=True)
+        return mu, pi, log_pi
+
+
+class QFunction(nn.Module):
+    def __init__(self, obs_dim, action_dim, hidden):
+        super().__init__()
+        self.trunk = trunk(obs_dim + action_dim, hidden, 1)
+
+    def forward(self, obs, action):
+        return self.trunk(torch.cat([obs, action], dim=1))
+
+
+class Critic(nn.Module):
+    def __init__(self, obs_shape, action_dim, hidden, feature_dim, strides, num_filters):
+        super().__init__()
+        self.encoder = PixelEncoder(obs_shape, feature_dim, strides, num_filters)
+        self.Q1 = QFunction(feature_dim, action_dim, hidden)
+        self.Q2 = QFunction(feature_dim, action_dim, hidden)
+
+    def forward(self, obs, action, detach_encoder=False):
+        h = self.encoder(obs, detach=detach_encoder)
+        return self.Q1(h, action), self.Q2(h, action)
+
+
+class PixelDecoder(nn.Module):
+    """decoder.py: fc, reshape, transposed convs mirroring the encoder, no final activation."""
+
+    def __init__(self, obs_shape, feature_dim, strides, num_filters):
+        super().__init__()
+        self.num_filters, self.out_dim = num_filters, conv_out(obs_shape[-1], strides)
+        self.fc = nn.Linear(feature_dim, num_filters * self.out_dim * self.out_dim)
+        self.deconvs = nn.ModuleList(
+            [nn.ConvTranspose2d(num_filters, num_filters, 3, stride=s) for s in strides[:0:-1]])
+        out_pad = (obs_shape[-1] - 3) % strides[0]  # 1 for 84 at stride 2, as sac_ae's
+        self.deconvs.append(nn.ConvTranspose2d(num_filters, obs_shape[0], 3, stride=strides[0],
+                                               output_padding=out_pad))
+
+    def forward(self, h):
+        deconv = torch.relu(self.fc(h)).view(-1, self.num_filters, self.out_dim, self.out_dim)
+        for layer in self.deconvs[:-1]:
+            deconv = torch.relu(layer(deconv))
+        return self.deconvs[-1](deconv)
+
+
+def part(tensors, prefix):
+    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+
+
+def fail(message):
+    print("load_pytorch_sac_ae: " + message, file=sys.stderr)
+    sys.exit(2)
+
+
+def build(path):
+    tensors, meta = read_safetensors(path)
+    if meta.get("format") != "ntk_sac.pixel_sac_agent":
+        fail("%s is not a pixel SAC agent (format %s)" % (path, meta.get("format")))
+    size, stack = int(meta["image_size"]), int(meta["frame_stack"])
+    obs_shape = (3 * stack, size, size)
+    action_dim, feature_dim = int(meta["action_dim"]), int(meta["feature_dim"])
+    hidden = [int(w) for w in meta["hidden"].split(",")]
+    strides = [int(s) for s in meta["strides"].split(",")]
+    filters = int(meta["filters"])
+    critic = Critic(obs_shape, action_dim, hidden, feature_dim, strides, filters)
+    critic_target = Critic(obs_shape, action_dim, hidden, feature_dim, strides, filters)
+    # log_std range: the run's settings (its config.yaml in the metadata; sac_ae.py's -10, 2).
+    settings = dict(line.split("#")[0].split(":", 1) for line in meta["config"].splitlines()
+                    if ":" in line.split("#")[0])
+    actor = Actor(obs_shape, action_dim, hidden, feature_dim, strides, filters,
+                  float(settings["pixel_log_std_min"]), float(settings["pixel_log_std_max"]))
+    modules = {"critic.": critic, "critic_target.": critic_target, "actor.": actor}
+    if meta["decoder"] == "pixel":
+        modules["decoder."] = PixelDecoder(obs_shape, feature_dim, strides, filters)
+    for prefix, module in modules.items():
+        try:
+            module.load_state_dict(part(tensors, prefix), strict=True)
+        except RuntimeError as e:
+            fail("%s: %s does not load: %s" % (path, prefix[:-1], e))
+    # The actor's convolutions are the critic's (sac_ae.py ties them: copy_conv_weights_from).
+    for a, c in zip(actor.encoder.convs, critic.encoder.convs):
+        if not (torch.equal(a.weight, c.weight) and torch.equal(a.bias, c.bias)):
+            fail("%s: actor.encoder.convs differ from critic.encoder.convs (they are tied)" % path)
+        a.weight, a.bias = c.weight, c.bias
+    print("loaded %s with strict=True: %s" % (path, ", ".join(p[:-1] for p in modules)))
+    return modules, tensors["log_alpha"].exp().item(), action_dim
+
+
+def check(modules, alpha, action_dim, outputs_path, tolerance):
+    out, meta = read_safetensors(outputs_path)
+    if meta.get("format") != "ntk_sac.pixel_outputs":
+        fail("%s is not the output of ntk_sac pixel-outputs" % outputs_path)
+    critic, critic_target, actor = modules["critic."], modules["critic_target."], modules["actor."]
+    # Stacks of 8-bit frames: ntk_sac's floats are x / 255 of them, sac_ae's modules take x.
+    obs, next_obs = ((out[k] * 255).round() for k in ("obs", "next_obs"))
+    size = critic.encoder.convs[0].in_channels
+    side = int(math.isqrt(obs.size(1) // size))
+    obs, next_obs = obs.view(-1, size, side, side), next_obs.view(-1, size, side, side)
+    ours, theirs = {}, {}
+    with torch.no_grad():
+        ours["deterministic_action"] = out["deterministic_action"]
+        theirs["deterministic_action"] = actor(obs, torch.zeros_like(out["eps"]))[0]
+        # sac_ae.py update_critic's target.
+        _, policy_action, log_pi = actor(next_obs, out["next_eps"])
+        target_q1, target_q2 = critic_target(next_obs, policy_action)
+        target_v = torch.min(target_q1, target_q2) - alpha * log_pi
+        target = out["reward"] + out["not_done"] * out["discount"].item() * target_v
+        ours["critic_target"], theirs["critic_target"] = out["critic_target"], target
+        q1, q2 = critic(obs, out["action"])
+        theirs["critic_loss"] = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        theirs["mean_q"] = 0.5 * (q1.mean() + q2.mean())
+        # update_actor_and_alpha, encoders detached.
+        _, pi, log_pi = actor(obs, out["eps"], detach_encoder=True)
+        actor_q1, actor_q2 = critic(obs, pi, detach_encoder=True)
+        theirs["actor_loss"] = (alpha * log_pi - torch.min(actor_q1, actor_q2)).mean()
+        theirs["entropy"] = -log_pi.mean()
+        theirs["alpha_loss"] = (alpha * (-log_pi + action_dim)).mean()  # target entropy -|A|
+        if "decoder." in modules:
+            # update_decoder: preprocess_obs to 5 bits with the given noise, MSE, latent L2.
+            h = critic.encoder(obs)
+            target_obs = torch.floor(obs / 8) / 32 + out["dequantise"].view_as(obs) / 32 - 0.5
+            theirs["reconstruction_loss"] = F.mse_loss(modules["decoder."](h), target_obs)
+            theirs["latent_loss"] = (0.5 * h.pow(2).sum(1)).mean()
+    worst = 0.0
+    for name, value in theirs.items():
+        mine = ours.get(name, out[name]).double()
+        err = ((value.double() - mine).abs().max() / (1 + mine.abs().max())).item()
+        worst = max(worst, err)
+        print("%-20s max relative difference %.2e" % (name, err))
+    if worst > tolerance:
+        print("load_pytorch_sac_ae: outputs differ by %.2e > %.0e" % (worst, tolerance),
+              file=sys.stderr)
+        sys.exit(1)
+    print("same outputs within %.0e on %d transitions" % (tolerance, obs.size(0)))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint")
+    parser.add_argument("outputs", nargs="?", help="the output of ntk_sac pixel-outputs")
+    parser.add_argument("--tolerance", type=float, default=1e-4)
+    args = parser.parse_args()
+    modules, alpha, action_dim = build(args.checkpoint)
+    if args.outputs:
+        check(modules, alpha, action_dim, args.outputs, args.tolerance)
+
+
+if __name__ == "__main__":
+    main()
