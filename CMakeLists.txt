@@ -194,7 +194,7 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
       ${GTEST_MAIN_LIBRARIES})
   endforeach()
-  foreach(graph_test agent_node agent_vs_cli camera pipeline pretrain_node sim_node)
+  foreach(graph_test agent_node agent_vs_cli camera pipeline pixel_agent pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
     ntk_sac_ros_target(rostest_${graph_test})

@@ -126,6 +126,12 @@ void AgentNode::on_task_info(const ntk_sac::TaskInfo::ConstPtr& msg) {
   action_.action.resize(msg->action_dim);
   obs_sub_ = nh_.subscribe("observation", 10, &AgentNode::on_observation, this,
                            ros::TransportHints().tcpNoDelay());
+  if (loop_->config().pixels) {
+    const int size = loop_->config().pixel.image_size;
+    frame_.resize(std::size_t(3 * size * size));
+    image_sub_ = nh_.subscribe("camera/image_raw", 10, &AgentNode::on_image, this,
+                               ros::TransportHints().tcpNoDelay());
+  }
   ROS_INFO("agent_node: SAC on %s (obs %u, action %u), %s%s", msg->task.c_str(), msg->obs_dim,
            msg->action_dim, loop_->resumed() ? "resumed, " : "",
            started_ ? "training" : "waiting for ~start or ~load_critic");
@@ -136,8 +142,13 @@ void AgentNode::create_loop(const ntk_sac::TaskInfo& info) {
   sac::TrainConfig config = config_;
   config.task = info.task;  // the simulator decides the task and its action repeat
   config.action_repeat = int(info.action_repeat);
-  sac::TaskShape shape{info.task, int(info.obs_dim), int(info.action_dim), int(info.episode_length),
-                       int(info.action_repeat)};
+  // A pixel run's frames are checked as they arrive (on_image).
+  sac::TaskShape shape{info.task,
+                       int(info.obs_dim),
+                       int(info.action_dim),
+                       int(info.episode_length),
+                       int(info.action_repeat),
+                       config.pixels ? config.pixel.image_size : 0};
   try {
     loop_ = std::make_unique<sac::TrainingLoop>(config, shape);
   } catch (const std::exception& e) {
@@ -236,6 +247,7 @@ void AgentNode::reset_simulator() {
   episode_ = reset.request.episode;
   episode_stamp_ = reset.response.observation.header.stamp;
   answered_any_ = false;
+  waiting_.reset();
 }
 
 void AgentNode::on_observation(const ntk_sac::Observation::ConstPtr& msg) {
@@ -260,8 +272,48 @@ void AgentNode::on_observation(const ntk_sac::Observation::ConstPtr& msg) {
          std::to_string(loop_->shape().obs_dim));
     return;
   }
+  if (!loop_->config().pixels) {
+    answer(o, nullptr);
+    return;
+  }
+  for (const auto& image : images_)
+    if (image->header.stamp == o.header.stamp) {
+      answer(o, image.get());
+      return;
+    }
+  waiting_ = msg;  // its frame is still on the way
+}
+
+void AgentNode::on_image(const sensor_msgs::Image::ConstPtr& msg) {
+  if (!loop_ || finished_) return;
+  const int size = loop_->config().pixel.image_size;
+  if (int(msg->width) != size || int(msg->height) != size || msg->encoding != "rgb8" ||
+      msg->step != msg->width * 3 || msg->data.size() != std::size_t(msg->step) * msg->height) {
+    fail(image_sub_.getTopic() + ": a " + std::to_string(msg->width) + "x" +
+         std::to_string(msg->height) + " " + msg->encoding + " frame (step " +
+         std::to_string(msg->step) + ", " + std::to_string(msg->data.size()) +
+         " bytes); the pixel agent needs " + std::to_string(size) + "x" + std::to_string(size) +
+         " rgb8 (image_size; sim_node's image_width and image_height)");
+    return;
+  }
+  images_.push_back(msg);
+  if (images_.size() > 8) images_.pop_front();  // a resent observation finds its frame here
+  if (waiting_ && waiting_->header.stamp == msg->header.stamp) {
+    const auto o = waiting_;
+    waiting_.reset();
+    answer(*o, msg.get());
+  }
+}
+
+void AgentNode::answer(const ntk_sac::Observation& o, const sensor_msgs::Image* image) {
+  if (image) {  // rows of RGB pixels to channels first
+    const std::size_t pixels = std::size_t(image->width) * image->height;
+    for (std::size_t c = 0; c < 3; ++c)
+      for (std::size_t i = 0; i < pixels; ++i) frame_[c * pixels + i] = image->data[i * 3 + c];
+  }
   sac::EnvStep s;
   s.observation = o.observation.data();
+  s.frame = image ? frame_.data() : nullptr;
   s.reward = o.reward;
   s.first = !answered_any_;
   s.terminal = o.terminal;

@@ -74,6 +74,11 @@ void PixelLoopAgent::choose(bool deterministic, std::int64_t step, float* action
   }
 }
 
+std::int64_t PixelLoopAgent::updates_at(std::int64_t step) const {
+  const std::int64_t init = agent_.config().init_steps;
+  return step == init && init > 0 ? init : 1;
+}
+
 bool PixelLoopAgent::update(std::int64_t step, UpdateStats* stats) {
   PixelUpdateStats pixel;
   const bool updated = agent_.update(step, &pixel);

@@ -217,10 +217,8 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
 
   nn::set_num_threads(config_.resolved_threads());
   if (config_.pixels) {
-    auto pixel =
+    agent_ =
         std::make_unique<PixelLoopAgent>(shape_.action_dim, config_.pixel_agent(), config_.seed);
-    pixel_ = pixel.get();
-    agent_ = std::move(pixel);
   } else {
     auto state = std::make_unique<StateLoopAgent>(shape_.obs_dim, shape_.action_dim, config_.sac,
                                                   config_.seed, shape_.episode_length);
@@ -245,11 +243,6 @@ TrainingLoop::~TrainingLoop() = default;
 SacAgent& TrainingLoop::agent() {
   if (!state_) throw std::logic_error("training loop: a pixel run has no state agent");
   return state_->agent();
-}
-
-PixelLoopAgent& TrainingLoop::pixel_agent() {
-  if (!pixel_) throw std::logic_error("training loop: a state run has no pixel agent");
-  return *pixel_;
 }
 
 std::size_t TrainingLoop::observation_size() const {
@@ -502,8 +495,9 @@ void TrainingLoop::learn() {
   if (monitors_ntk() && step_ >= config_.sac.num_seed_steps && updates_ >= next_ntk_ &&
       agent_->replay_size() > 0)
     record_ntk();
-  UpdateStats stats;
-  if (agent_->update(step_, &stats)) {
+  for (std::int64_t k = agent_->updates_at(step_); k > 0; --k) {
+    UpdateStats stats;
+    if (!agent_->update(step_, &stats)) break;
     ++updates_;
     stat_sums_[0] += stats.critic_loss;
     stat_sums_[1] += stats.mean_q;

@@ -24,7 +24,8 @@ fs::path fresh_dir(const std::string& name) {
 }
 
 // cartpole_balance from 16x16 frames at its PlaNet action repeat (8): episodes of 125 agent steps,
-// so 300 steps are two whole training episodes and one cut, each followed by an evaluation.
+// so 300 steps are two whole training episodes and one cut, each followed by an evaluation; the
+// updates start at step 40.
 TrainConfig tiny(const fs::path& out) {
   TrainConfig c;
   c.task = "cartpole_balance";
@@ -113,6 +114,8 @@ TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   EXPECT_GT(last_loss, 0);
   const nn::SafeTensors st = nn::load_safetensors((dir / "checkpoint.safetensors").string());
   EXPECT_EQ(st.meta("format"), "ntk_sac.pixel_sac_agent");
+  // pytorch_sac_ae's schedule: init_steps (40) updates at once at step 40, then one per step.
+  EXPECT_EQ(st.meta("loop.updates"), std::to_string(40 + 300 - 41));
   EXPECT_TRUE(st.contains("critic.encoder.convs.0.weight"));
   EXPECT_TRUE(st.contains("decoder.deconvs.0.weight"));
   // Every training step stored one frame, and each episode its first.

@@ -16,12 +16,20 @@
 // ~save_checkpoint, ~start. A checkpoint is saved at the end, every checkpoint_every steps and on
 // SIGINT. A fatal error (a critic of the wrong architecture, a run directory of other settings)
 // ends the node with exit code 1.
+//
+// Pixels (the `pixels` setting): the agent also subscribes to sim_node's camera/image_raw and
+// answers an observation once the frame of the same stamp has arrived (sim_node renders each step
+// before it publishes the observation; either may arrive first). The loop sees the frame (rgb8,
+// image_size square, turned channels first) and stacks frames itself; a frame of another size or
+// encoding ends the node with exit code 1, naming both sizes.
 #pragma once
 
 #include <ros/ros.h>
+#include <sensor_msgs/Image.h>
 #include <std_srvs/Trigger.h>
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 
@@ -51,6 +59,9 @@ class AgentNode {
  private:
   void on_task_info(const ntk_sac::TaskInfo::ConstPtr& msg);
   void on_observation(const ntk_sac::Observation::ConstPtr& msg);
+  void on_image(const sensor_msgs::Image::ConstPtr& msg);
+  /// Steps the loop with observation `o` (and, in a pixel run, its frame).
+  void answer(const ntk_sac::Observation& o, const sensor_msgs::Image* image);
   bool on_load_critic(ntk_sac::LoadCritic::Request& req, ntk_sac::LoadCritic::Response& res);
   bool on_save_checkpoint(ntk_sac::SaveCheckpoint::Request& req,
                           ntk_sac::SaveCheckpoint::Response& res);
@@ -66,7 +77,7 @@ class AgentNode {
   sac::TrainConfig config_;
   bool autostart_ = true, shutdown_when_done_ = true;
   std::unique_ptr<sac::TrainingLoop> loop_;
-  ros::Subscriber info_sub_, obs_sub_;
+  ros::Subscriber info_sub_, obs_sub_, image_sub_;
   ros::Publisher action_pub_, episode_pub_, train_pub_, ntk_pub_;
   ros::ServiceServer load_srv_, save_srv_, start_srv_;
   ros::ServiceClient reset_client_;
@@ -82,6 +93,10 @@ class AgentNode {
   std::uint32_t answered_step_ = 0;
   ros::Time answered_stamp_;
   ntk_sac::Action action_;
+  // Pixel runs: the latest frames, and an observation waiting for its frame.
+  std::deque<sensor_msgs::Image::ConstPtr> images_;
+  ntk_sac::Observation::ConstPtr waiting_;
+  std::vector<std::uint8_t> frame_;  ///< channels first
 };
 
 }  // namespace ntk_sac::ros_nodes

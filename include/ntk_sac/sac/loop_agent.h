@@ -38,6 +38,11 @@ class LoopAgent {
   /// The action for the last observation: tanh(mu) when deterministic, else the training action
   /// at training step `step` (uniform during the seed steps).
   virtual void choose(bool deterministic, std::int64_t step, float* action) = 0;
+  /// Updates due at training step `step` (each one update(step) call).
+  virtual std::int64_t updates_at(std::int64_t step) const {
+    (void)step;
+    return 1;
+  }
   /// One update at training step `step`; false while there is none (seed steps).
   virtual bool update(std::int64_t step, UpdateStats* stats) = 0;
   virtual double alpha() const = 0;
@@ -77,12 +82,13 @@ class PixelLoopAgent : public LoopAgent {
  public:
   PixelLoopAgent(int action_dim, const PixelSacConfig& config, std::uint64_t seed);
   PixelSacAgent& agent() { return agent_; }
-  /// The current stack, as the agent sees it (observation_size() floats in [0, 1]).
-  const std::vector<float>& stack() const { return stack_; }
 
   void begin_episode(const EnvStep& first, bool store) override;
   void observe(const float* action, const EnvStep& next, bool store) override;
   void choose(bool deterministic, std::int64_t step, float* action) override;
+  /// pytorch_sac_ae's train.py: init_steps updates at once when the step count reaches
+  /// init_steps (each at that step), then one per step.
+  std::int64_t updates_at(std::int64_t step) const override;
   bool update(std::int64_t step, UpdateStats* stats) override;
   double alpha() const override { return agent_.alpha(); }
   std::int64_t replay_size() const override;

@@ -130,8 +130,6 @@ class TrainingLoop {
   const TaskShape& shape() const { return shape_; }
   /// The state agent; a logic_error in a pixel run.
   SacAgent& agent();
-  /// The pixel agent; a logic_error in a state run.
-  PixelLoopAgent& pixel_agent();
   std::optional<EvalRecord> last_eval() const { return last_eval_; }
   std::string checkpoint_path() const;
 
@@ -165,7 +163,6 @@ class TrainingLoop {
   std::ostream* progress_;
   std::unique_ptr<LoopAgent> agent_;
   StateLoopAgent* state_ = nullptr;  ///< agent_ in a state run, else null
-  PixelLoopAgent* pixel_ = nullptr;  ///< agent_ in a pixel run, else null
   bool files_ = false;               ///< config.out given: write the run directory
   bool resumed_ = false;
 

@@ -1,0 +1,122 @@
+// rostest: agent_node training from sim_node's camera images, in lockstep, writes the same run as
+// `ntk_sac train --pixels` with the same settings (frames rendered in process); frames of another
+// size on the image topic stop it with a message naming both sizes.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "graph_helpers.h"
+#include "ntk_sac/nn/safetensors.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+using ntk_sac::test::sibling;
+using ntk_sac::test::spawn;
+using ntk_sac::test::wait_exit;
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string without_wall_time(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+bool finished(const fs::path& run) {
+  if (!fs::exists(run / "checkpoint.safetensors")) return false;
+  try {
+    return ntk_sac::nn::load_safetensors((run / "checkpoint.safetensors").string())
+               .meta("loop.done") == "1";
+  } catch (const std::exception&) {
+    return false;  // being replaced right now
+  }
+}
+
+// The settings file's "key: value" lines, values without blanks and brackets.
+std::vector<std::pair<std::string, std::string>> settings_of(const std::string& path) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::ifstream yaml(path);
+  for (std::string line; std::getline(yaml, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto colon = line.find(':');
+    std::string value = line.substr(colon + 1);
+    value.erase(std::remove_if(value.begin(), value.end(),
+                               [](char c) { return c == ' ' || c == '[' || c == ']'; }),
+                value.end());
+    out.emplace_back(line.substr(0, colon), value);
+  }
+  return out;
+}
+
+class PixelAgent : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string run_dir;
+    ASSERT_TRUE(ros::param::get("~run_dir", run_dir));
+    run_dir_ = run_dir;
+    ASSERT_TRUE(ros::param::get("~settings", settings_));
+  }
+  fs::path run_dir_;
+  std::string settings_;
+};
+
+TEST_F(PixelAgent, AgentNodeFromImagesWritesTheToolsRun) {
+  const fs::path straight = run_dir_ / "straight", cli = run_dir_ / "cli";
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(150);
+  while (!finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
+  ASSERT_TRUE(finished(straight)) << "agent_node did not finish its run in " << straight;
+  fs::remove_all(cli);
+  std::string command = sibling("ntk_sac").string() +
+                        " train --task cartpole_balance --action-repeat 8 --out " + cli.string();
+  for (auto [key, value] : settings_of(settings_)) {
+    std::replace(key.begin(), key.end(), '_', '-');
+    command += " --" + key + " " + value;
+  }
+  ASSERT_EQ(std::system((command + " > " + (run_dir_ / "cli.log").string()).c_str()), 0) << command;
+  for (const char* csv : {"eval.csv", "train.csv"}) {
+    const std::string text = read(cli / csv);
+    EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << csv;
+    EXPECT_EQ(text, read(straight / csv)) << csv;
+  }
+  EXPECT_EQ(without_wall_time(read(cli / "episodes.csv")),
+            without_wall_time(read(straight / "episodes.csv")));
+  const auto a = ntk_sac::nn::load_safetensors((cli / "checkpoint.safetensors").string());
+  const auto b = ntk_sac::nn::load_safetensors((straight / "checkpoint.safetensors").string());
+  ASSERT_EQ(a.meta("format"), "ntk_sac.pixel_sac_agent");
+  for (const char* name : {"critic.encoder.convs.0.weight", "critic.Q1.trunk.0.weight",
+                           "actor.trunk.0.weight", "decoder.fc.weight", "replay.frames"})
+    EXPECT_EQ(a.tensors().at(name).bytes, b.tensors().at(name).bytes) << name;
+}
+
+TEST_F(PixelAgent, FramesOfAnotherSizeAreRefusedNamingBoth) {
+  const fs::path out = run_dir_ / "wrong";
+  const std::string log = (run_dir_ / "wrong.log").string();
+  fs::create_directories(run_dir_);
+  std::vector<std::string> args{sibling("agent_node").string(), "__name:=agent", "__ns:=/wrong",
+                                "_out:=" + out.string()};
+  for (const auto& [key, value] : settings_of(settings_))
+    args.push_back("_" + key + ":=" + (key == "pixel_hidden" ? "[" + value + "]" : value));
+  EXPECT_EQ(wait_exit(spawn(args, log), 60.0), 1);
+  const std::string text = read(log);
+  EXPECT_NE(text.find("a 24x24 rgb8 frame"), std::string::npos) << text;
+  EXPECT_NE(text.find("the pixel agent needs 16x16 rgb8"), std::string::npos) << text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return ntk_sac::test::run_graph_tests(argc, argv, "pixel_agent_test", 2);
+}
