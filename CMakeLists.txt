@@ -199,7 +199,7 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_${subsystem} ntk_sac_${subsystem} ntk_sac_allocation_counter
       ${GTEST_MAIN_LIBRARIES})
   endforeach()
-  foreach(graph_test agent_node agent_vs_cli camera pipeline pretrain_node sim_node)
+  foreach(graph_test agent_node agent_vs_cli camera pipeline pixel_agent pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
     ntk_sac_ros_target(rostest_${graph_test})
@@ -259,6 +259,11 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME check_pytorch COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_check_pytorch.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(check_pytorch PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  # A pixel agent's checkpoint into pytorch_sac_ae's modules, outputs compared on the same frames.
+  add_test(NAME load_pytorch_sac_ae COMMAND bash
+    ${PROJECT_SOURCE_DIR}/test/cli/test_load_pytorch_sac_ae.sh $<TARGET_FILE:ntk_sac_cli>
+    ${PROJECT_SOURCE_DIR})
+  set_tests_properties(load_pytorch_sac_ae PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # Every parameter experiment_node, pretrain_node and random_agent read is documented.
   add_test(NAME config_documented COMMAND /usr/bin/python3
     ${PROJECT_SOURCE_DIR}/test/config/check_documented.py ${PROJECT_SOURCE_DIR})
