@@ -6,7 +6,8 @@
 #   --sanitize  the tests built with AddressSanitizer and UndefinedBehaviorSanitizer
 #               (scripts/build.sh --sanitize; build/ws_asan), without the format and lint checks:
 #               any sanitizer report fails its test (leaks included)
-#   --gtests    with --sanitize: only the unit gtests (what CI runs under the sanitizers, for time)
+#   --gtests [LIST]  with --sanitize: only the unit gtests, or only those of LIST (comma-separated,
+#               e.g. test_support,test_nn: what CI runs under the sanitizers, for time)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 ws=${NTK_SAC_WS:-$repo/build/ws}
@@ -20,6 +21,13 @@ if [ "${1:-}" = --sanitize ]; then
   targets=(all tests)
   ctest_args=()
   if [ "${2:-}" = --gtests ]; then
+    if [ -n "${3:-}" ]; then
+      IFS=, read -r -a chosen <<<"$3"
+      for g in "${chosen[@]}"; do
+        [[ " ${gtests[*]} " == *" $g "* ]] || { echo "test.sh: unknown gtest '$g' (known: ${gtests[*]})" >&2; exit 2; }
+      done
+      gtests=("${chosen[@]}")
+    fi
     targets=("${gtests[@]}")
     ctest_args=(-R "^_ctest_ntk_sac_gtest_($(IFS='|'; echo "${gtests[*]}"))\$")
   fi
