@@ -39,11 +39,11 @@ find_package(yaml-cpp REQUIRED)
 find_library(EGL_LIBRARY EGL REQUIRED)
 
 add_message_files(FILES
-  Action.msg EpisodeStats.msg NtkMetrics.msg NtkStats.msg Observation.msg PretrainProgress.msg TaskInfo.msg
+  Action.msg EpisodeStats.msg Frame.msg NtkMetrics.msg NtkStats.msg Observation.msg PretrainProgress.msg TaskInfo.msg
   TrainStats.msg Transition.msg)
 add_service_files(FILES
   GetTaskInfo.srv LoadCritic.srv PretrainCritic.srv Reset.srv SaveCheckpoint.srv)
-generate_messages(DEPENDENCIES std_msgs)
+generate_messages(DEPENDENCIES sensor_msgs std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include

@@ -8,6 +8,7 @@ packages=(
   g++ make cmake git clang-format
   # ROS 1 as Debian ships it (see docs/ros_on_debian.md)
   catkin catkin-lint ros-message-generation ros-message-runtime ros-std-msgs ros-rosgraph-msgs
+  ros-sensor-msgs ros-geometry-msgs
   libroscpp-dev librosbag-dev librosbag-storage-dev librostest-dev python3-rostest
   libsensor-msgs-dev libgeometry-msgs-dev libstd-srvs-dev libtf2-ros-dev libtf2-msgs-dev
   libros-rosgraph-msgs-dev python3-roslaunch python3-rosservice python3-rostopic python3-rosnode

@@ -482,6 +482,36 @@ pretrain::Transition from_message(const Msg& m, std::uint32_t source) {
   return t;
 }
 
+ntk_sac::Frame to_message(const pretrain::Frame& f, const ros::Time& stamp, std::uint32_t seq,
+                          const std::string& frame_id) {
+  ntk_sac::Frame m;
+  m.header.seq = seq;
+  m.header.stamp = stamp;
+  m.header.frame_id = frame_id;
+  m.task = f.task;
+  m.episode = f.episode;
+  m.step = f.step;
+  m.image.header = m.header;
+  m.image.width = std::uint32_t(f.width);
+  m.image.height = std::uint32_t(f.height);
+  m.image.encoding = "rgb8";
+  m.image.step = std::uint32_t(f.width) * 3;
+  m.image.data = f.rgb;
+  return m;
+}
+
+pretrain::Frame from_message(const ntk_sac::Frame& m, std::uint32_t source) {
+  pretrain::Frame f;
+  f.task = m.task;
+  f.episode = m.episode;
+  f.step = m.step;
+  f.width = int(m.image.width);
+  f.height = int(m.image.height);
+  f.rgb = m.image.data;
+  f.source = source;
+  return f;
+}
+
 // ---- Writer ---------------------------------------------------------------------------------
 
 TransitionBagWriter::TransitionBagWriter(const std::string& path, const std::string& topic,
@@ -519,6 +549,18 @@ void TransitionBagWriter::write(const pretrain::Transition& t) {
     throw BagError("cannot write " + path_ + ".active: " + e.what());
   }
   ++count_;
+}
+
+void TransitionBagWriter::write(const pretrain::Frame& f, const std::string& topic) {
+  if (!bag_) throw BagError(path_ + ": writer is closed");
+  const ros::Time stamp(1.0 + double(count_) * dt_);
+  try {
+    bag_->write(topic, stamp, to_message(f, stamp, std::uint32_t(frames_)));
+  } catch (const rosbag::BagException& e) {
+    abandon();
+    throw BagError("cannot write " + path_ + ".active: " + e.what());
+  }
+  ++frames_;
 }
 
 void TransitionBagWriter::close() {
@@ -645,6 +687,111 @@ pretrain::Experience read_experience(const std::vector<std::string>& paths,
                          "not checked and it has no pretraining preset");
   if (warnings) warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
   return e;
+}
+
+// ---- Pixel bags: frames beside the transitions ---------------------------------------------
+
+namespace {
+
+const std::string& frame_type() {
+  static const std::string t = ros::message_traits::DataType<ntk_sac::Frame>::value();
+  return t;
+}
+
+// The frames of one bag (already read for its transitions, so a bag v2.0), each checked.
+void read_frames(const std::string& path, std::uint32_t source, const std::string& topic,
+                 const std::string& task, int image_size, std::vector<pretrain::Frame>& out) {
+  const std::string file = nn::read_regular_file(path);
+  const std::string problem = structure_problem(file.data(), file.data() + file.size());
+  if (!problem.empty())
+    throw BagError(path + ": its frames need a bag rosbag can read (" + problem +
+                   "); `rosbag reindex` can repair the file");
+  rosbag::Bag bag;
+  try {
+    bag.open(path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    throw BagError(path + ": " + e.what());
+  }
+  rosbag::View view;
+  if (topic.empty())
+    view.addQuery(bag, rosbag::TypeQuery(frame_type()));
+  else
+    view.addQuery(bag, rosbag::TopicQuery(topic));
+  if (view.size() == 0)
+    throw BagError(path + ": no " + frame_type() + " frames " +
+                   (topic.empty() ? "on any topic" : "on topic " + topic) +
+                   ", not a pixel bag (`ntk_sac collect --pixels` writes one; topics: " +
+                   topics_of(bag) + ")");
+  for (const auto* c : view.getConnections())
+    if (c->datatype != frame_type())
+      throw BagError(path + ": topic " + c->topic + " carries " + c->datatype + ", expected " +
+                     frame_type());
+  std::int64_t index = 0;
+  for (const rosbag::MessageInstance& mi : view) {
+    ntk_sac::Frame::ConstPtr m;
+    try {
+      m = mi.instantiate<ntk_sac::Frame>();
+    } catch (const std::exception& e) {
+      throw BagError(path + ": frame message " + std::to_string(index) + " is damaged (" +
+                     e.what() + ")");
+    }
+    if (!m)
+      throw BagError(path + ": frame message " + std::to_string(index) + " is not a " +
+                     frame_type());
+    const auto fail = [&](const std::string& what) {
+      throw BagError(path + ": frame message " + std::to_string(index) + " (episode " +
+                     std::to_string(m->episode) + ", step " + std::to_string(m->step) + ") " +
+                     what);
+    };
+    const auto& im = m->image;
+    if (m->task != task) fail("is of task '" + m->task + "', the transitions of '" + task + "'");
+    if (im.encoding != "rgb8") fail("has encoding '" + im.encoding + "', expected rgb8");
+    if (int(im.width) != image_size || int(im.height) != image_size)
+      fail("is " + std::to_string(im.width) + "x" + std::to_string(im.height) + ", expected " +
+           std::to_string(image_size) + "x" + std::to_string(image_size));
+    if (im.step != im.width * 3 || im.data.size() != std::size_t(im.step) * im.height)
+      fail("has a row step of " + std::to_string(im.step) + " and " +
+           std::to_string(im.data.size()) + " bytes, expected " + std::to_string(im.width * 3) +
+           " and " + std::to_string(std::size_t(im.width) * 3 * im.height));
+    out.push_back(from_message(*m, source));
+    ++index;
+  }
+}
+
+}  // namespace
+
+pretrain::PixelExperience read_pixel_experience(const std::vector<std::string>& paths,
+                                                const ReadOptions& options, int frame_stack,
+                                                int image_size, const std::string& frame_topic,
+                                                std::vector<std::string>* warnings) {
+  ReadResult r = read_transitions(paths, options);
+  std::vector<pretrain::Frame> frames;
+  for (std::size_t b = 0; b < paths.size(); ++b)
+    read_frames(paths[b], std::uint32_t(b), frame_topic, r.transitions.front().task, image_size,
+                frames);
+  std::string names;
+  for (const auto& p : paths) names += (names.empty() ? "" : ", ") + p;
+  pretrain::PixelExperience e;
+  try {
+    e = pretrain::make_pixel_experience(r.transitions, frames, frame_stack, image_size);
+  } catch (const std::invalid_argument& err) {
+    throw BagError(names + ": " + err.what());
+  }
+  if (warnings) warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
+  return e;
+}
+
+bool has_frames(const std::string& path) {
+  try {
+    const std::string file = nn::read_regular_file(path);
+    if (!structure_problem(file.data(), file.data() + file.size()).empty()) return false;
+    rosbag::Bag bag;
+    bag.open(path, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TypeQuery(frame_type()));
+    return view.size() > 0;
+  } catch (const std::exception&) {
+    return false;  // not a readable bag: the reader names the problem
+  }
 }
 
 }  // namespace ntk_sac::bag

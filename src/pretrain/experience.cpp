@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "ntk_sac/pretrain/pixel_experience.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::pretrain {
@@ -121,9 +122,13 @@ template nn::Matrix<float> gather_rows<float>(const nn::MatrixF&, const std::vec
 template nn::Matrix<double> gather_rows<double>(const nn::MatrixF&,
                                                 const std::vector<std::int64_t>&);
 
-std::int64_t collect_random(const CollectOptions& options,
-                            const std::function<void(const Transition&)>& sink,
-                            const std::atomic<bool>* stop) {
+namespace {
+
+// The random-policy loop of both collections; frames rendered only when frame_sink is set.
+std::int64_t collect(const CollectOptions& options, int image_size,
+                     const std::function<void(const Transition&)>& sink,
+                     const std::function<void(const Frame&)>& frame_sink,
+                     const std::atomic<bool>* stop) {
   if (options.episodes <= 0) throw std::invalid_argument("collect: episodes must be positive");
   tasks::TaskOptions task_options;
   task_options.action_repeat = options.action_repeat;
@@ -131,12 +136,25 @@ std::int64_t collect_random(const CollectOptions& options,
   std::mt19937_64 policy;
   std::uniform_real_distribution<float> uniform(-1.f, 1.f);
   Eigen::VectorXf action(task->action_dim());
+  Frame frame;
+  frame.task = options.task;
+  auto render = [&](std::uint32_t episode, std::uint32_t step) {
+    if (!frame_sink) return;
+    const tasks::Image& image = task->render(image_size, image_size);
+    frame.episode = episode;
+    frame.step = step;
+    frame.width = image.width;
+    frame.height = image.height;
+    frame.rgb = image.rgb;
+    frame_sink(frame);
+  };
   std::int64_t count = 0;
   for (int ep = 0; ep < options.episodes && !(stop && stop->load()); ++ep) {
     // Per-episode seeds, so episode e is the same whatever came before it, and the same as
     // sim_node's episode e under random_agent with the same seed.
     task->reset(tasks::episode_seed(options.seed, std::uint64_t(ep)));
     policy.seed(tasks::random_policy_seed(options.seed, std::uint64_t(ep)));
+    render(std::uint32_t(ep), 0);
     Transition t;
     t.task = options.task;
     t.episode = std::uint32_t(ep);
@@ -154,10 +172,27 @@ std::int64_t collect_random(const CollectOptions& options,
       t.terminal = r.terminal;
       t.truncated = r.truncated;
       sink(t);
+      render(std::uint32_t(ep), step + 1);
       ++count;
     }
   }
   return count;
+}
+
+}  // namespace
+
+std::int64_t collect_random(const CollectOptions& options,
+                            const std::function<void(const Transition&)>& sink,
+                            const std::atomic<bool>* stop) {
+  return collect(options, 0, sink, {}, stop);
+}
+
+std::int64_t collect_random_pixels(const CollectOptions& options, int image_size,
+                                   const std::function<void(const Transition&)>& sink,
+                                   const std::function<void(const Frame&)>& frame_sink,
+                                   const std::atomic<bool>* stop) {
+  if (image_size < 1) throw std::invalid_argument("collect: the image size must be positive");
+  return collect(options, image_size, sink, frame_sink, stop);
 }
 
 }  // namespace ntk_sac::pretrain

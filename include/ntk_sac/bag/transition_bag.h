@@ -10,8 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "ntk_sac/Frame.h"
 #include "ntk_sac/Transition.h"
 #include "ntk_sac/pretrain/experience.h"
+#include "ntk_sac/pretrain/pixel_experience.h"
 
 namespace rosbag {
 class Bag;
@@ -25,12 +27,19 @@ struct BagError : std::runtime_error {
 };
 
 inline const char* const kDefaultTopic = "/transition";
+/// Topic of the ntk_sac/Frame messages of a pixel bag (docs/pretraining.md, "Pixel bags").
+inline const char* const kDefaultFrameTopic = "/frame";
 
 /// The core's transition from a message; `source` tells which bag or stream it came from.
 pretrain::Transition from_message(const ntk_sac::Transition& m, std::uint32_t source);
 /// The message of a transition, with its header's stamp and sequence number.
 ntk_sac::Transition to_message(const pretrain::Transition& t, const ros::Time& stamp,
                                std::uint32_t seq);
+
+/// The frame message (image rgb8, frame_id `frame_id`) of a frame, and the frame of a message.
+ntk_sac::Frame to_message(const pretrain::Frame& f, const ros::Time& stamp, std::uint32_t seq,
+                          const std::string& frame_id = {});
+pretrain::Frame from_message(const ntk_sac::Frame& m, std::uint32_t source);
 
 /// Writes transitions to `path` on `topic`, through `path`.active renamed on close() (as `rosbag
 /// record` does), so an interrupted run never leaves a half-written bag under the final name.
@@ -43,6 +52,8 @@ class TransitionBagWriter {
   TransitionBagWriter(const TransitionBagWriter&) = delete;
   TransitionBagWriter& operator=(const TransitionBagWriter&) = delete;
   void write(const pretrain::Transition& t);
+  /// A frame on `topic`, stamped as the transition written next (the camera after the last).
+  void write(const pretrain::Frame& f, const std::string& topic = kDefaultFrameTopic);
   void close();
   std::int64_t count() const { return count_; }
 
@@ -51,7 +62,7 @@ class TransitionBagWriter {
 
   std::string path_, topic_;
   double dt_;
-  std::int64_t count_ = 0;
+  std::int64_t count_ = 0, frames_ = 0;
   std::unique_ptr<rosbag::Bag> bag_;
 };
 
@@ -85,5 +96,20 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
 pretrain::Experience read_experience(const std::vector<std::string>& paths,
                                      const ReadOptions& options = {},
                                      std::vector<std::string>* warnings = nullptr);
+
+/// read_transitions, then the ntk_sac/Frame messages of `frame_topic` in the same bags (empty:
+/// every ntk_sac/Frame topic), then pretrain::make_pixel_experience. Throws BagError naming the
+/// bag and the message for: a bag without frames, a frame that is not rgb8 of image_size x
+/// image_size (wrong size, encoding, row step or data length), of another task, repeated, and a
+/// transition whose frames are missing; frames need a bag that rosbag can read (an unindexed one:
+/// `rosbag reindex` it).
+pretrain::PixelExperience read_pixel_experience(const std::vector<std::string>& paths,
+                                                const ReadOptions& options, int frame_stack,
+                                                int image_size,
+                                                const std::string& frame_topic = kDefaultFrameTopic,
+                                                std::vector<std::string>* warnings = nullptr);
+
+/// Whether a bag file holds ntk_sac/Frame messages (on any topic): a pixel bag.
+bool has_frames(const std::string& path);
 
 }  // namespace ntk_sac::bag
