@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -14,6 +15,7 @@
 
 #include "ntk_sac/nn/files.h"
 #include "ntk_sac/pretrain/objective.h"
+#include "ntk_sac/pretrain/pixel_critic.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::pretrain {
@@ -421,6 +423,10 @@ PretrainResult pretrain(const Experience& experience, const PretrainConfig& conf
     spec.activation = cfg.activation;
     init = make_critic<double>(spec, cfg.seed);
   } else {
+    if (is_pixel_critic_file(cfg.init_path))
+      throw std::invalid_argument(cfg.init_path +
+                                  ": a pixel critic (encoder + MLP); it pretrains on a pixel bag "
+                                  "(with ntk_sac/Frame frames), this experience has states only");
     try {  // a bad init file is bad input, refused before any work like the other options
       init = load_critic<double>(cfg.init_path);
     } catch (const nn::CheckpointError& e) {
@@ -446,6 +452,261 @@ PretrainResult pretrain(const Experience& experience, const PretrainConfig& conf
   }
   return cfg.use_double() ? Run<double>(experience, cfg, init, progress, cancel).run()
                           : Run<float>(experience, cfg, init, progress, cancel).run();
+}
+
+// ---- Pixel critics -------------------------------------------------------------------------
+
+namespace {
+
+// Algorithm 1 on a pixel critic in precision T: one step of both heads per minibatch.
+template <typename T>
+class PixelRun {
+ public:
+  PixelRun(const PixelExperience& ex, const PretrainConfig& cfg, const PixelCritic<float>& init,
+           const ProgressCallback& progress, const std::atomic<bool>* cancel)
+      : ex_(ex),
+        cfg_(cfg),
+        progress_(progress),
+        cancel_(cancel),
+        critic_(init.spec()),
+        objective_(init.spec()),
+        probe_rows_(probe_indices(ex.states, cfg.probe_n, cfg.probe_seed)),
+        order_rng_(cfg.seed * 2 + 11),
+        gauss_(cfg.seed * 2 + 21) {
+    critic_.parameters() = init.parameters().template cast<T>();
+    critic_.metadata = init.metadata;
+    record_config(ex.states, cfg, critic_.metadata);
+    critic_.metadata["pretrain.parameters"] = "all (encoder included)";
+    gather(probe_rows_, {}, probe_obs_, probe_action_);
+    const auto p = Eigen::Index(critic_.num_parameters());
+    u_.resize(p);
+    grad_.resize(p);
+    step_.resize(p);
+    next_.resize(p);
+    order_.resize(std::size_t(ex.states.num_pairs()));
+    result_.pairs = ex.states.num_pairs();
+    result_.probe = describe_probe(ex.states, cfg.probe_n, cfg.probe_seed);
+  }
+
+  PretrainResult run() {
+    EpochProgress p0;
+    p0.epochs = cfg_.epochs;
+    measure(p0, result_.before, result_.kernel_before);
+    result_.after = result_.before;
+    result_.kernel_after = result_.kernel_before;
+    end_epoch(p0);
+    for (int epoch = 1; epoch <= cfg_.epochs; ++epoch) {
+      EpochProgress prog;
+      prog.epoch = epoch;
+      prog.epochs = cfg_.epochs;
+      if (!train_epoch(epoch, prog)) return finish();
+      prog.steps = result_.steps_per_head;
+      std::array<NtkMetrics, 2> metrics;
+      std::array<nn::MatrixD, 2> kernels;
+      measure(prog, metrics, kernels);
+      for (int h = 0; h < 2; ++h) {
+        const auto& m = metrics[std::size_t(h)];
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
+        return stop(
+            PretrainResult::Status::kDiverged,
+            diverged_message(h, epoch,
+                             "in epoch " + std::to_string(epoch) + " (non-finite NTK on the probe)",
+                             cfg_));
+      }
+      result_.after = metrics;
+      result_.kernel_after = std::move(kernels);
+      end_epoch(prog);
+    }
+    return finish();
+  }
+
+ private:
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // Rows `first` (and, if given, `second`: the batch [x; x']) as frame stacks and actions.
+  void gather(const std::vector<std::int64_t>& first, const std::vector<std::int64_t>& second,
+              nn::Matrix<T>& obs, nn::Matrix<T>& action) const {
+    const auto n = Eigen::Index(first.size() + second.size());
+    obs.resize(n, ex_.observation_size());
+    action.resize(n, ex_.states.action_dim);
+    Eigen::Index r = 0;
+    for (const auto* rows : {&first, &second})
+      for (const std::int64_t row : *rows) {
+        ex_.observation(row, obs.row(r).data());
+        action.row(r) =
+            ex_.states.state_action.row(row).tail(ex_.states.action_dim).template cast<T>();
+        ++r;
+      }
+  }
+
+  // As saved (float32), so it equals `ntk_sac ntk` on the file.
+  void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
+               std::array<nn::MatrixD, 2>& kernels) {
+    PixelCritic<float> saved(critic_.spec());
+    saved.parameters() = critic_.parameters().template cast<float>();
+    const nn::MatrixF obs = probe_obs_.template cast<float>();
+    const nn::MatrixF action = probe_action_.template cast<float>();
+    for (std::size_t h = 0; h < 2; ++h) {
+      kernels[h] = pixel_ntk(saved, int(h), obs, action);
+      full[h] = ntk_metrics(kernels[h]);
+      p.heads[h].mean_diagonal = full[h].mean_diagonal;
+      p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
+    }
+  }
+
+  void end_epoch(EpochProgress& p) {
+    p.seconds = elapsed();
+    result_.history.push_back(p);
+    if (!cfg_.out_path.empty()) {
+      critic_.metadata["pretrain.epochs_done"] = std::to_string(p.epoch);
+      save_pixel_critic(cfg_.out_path, critic_);
+      result_.checkpoint = cfg_.out_path;
+    }
+    if (progress_) progress_(p);
+  }
+
+  bool train_epoch(int epoch, EpochProgress& prog) {
+    std::iota(order_.begin(), order_.end(), 0);
+    std::shuffle(order_.begin(), order_.end(), order_rng_);
+    const std::int64_t npairs = ex_.states.num_pairs();
+    const ObjectiveCoefficients coef{cfg_.a, cfg_.b, cfg_.mu};
+    std::array<double, 2> j_sum{0, 0};
+    std::int64_t steps = 0;
+    for (std::int64_t first = 0; first < npairs; first += cfg_.batch, ++steps) {
+      const std::int64_t size = std::min<std::int64_t>(cfg_.batch, npairs - first);
+      rows_.clear();
+      next_rows_.clear();
+      for (std::int64_t i = 0; i < size; ++i) {
+        const auto& pr = ex_.states.pairs[std::size_t(order_[std::size_t(first + i)])];
+        rows_.push_back(pr.first);
+        next_rows_.push_back(pr.second);
+      }
+      gather(rows_, next_rows_, obs2_, action2_);
+      step_.setZero();
+      std::array<double, 2> j{0, 0};
+      for (int k = 0; k < cfg_.num_u; ++k) {
+        gauss_.fill(u_);
+        const auto jk = objective_.evaluate(critic_, obs2_, action2_, u_, coef, grad_);
+        j[0] += jk[0] / cfg_.num_u;
+        j[1] += jk[1] / cfg_.num_u;
+        step_ += grad_;
+      }
+      next_ = critic_.parameters() + T(cfg_.lr / cfg_.num_u) * step_;  // gradient ascent
+      const int bad = !std::isfinite(j[0]) ? 0 : (!std::isfinite(j[1]) ? 1 : -1);
+      const char* what = bad >= 0             ? "objective"
+                         : !step_.allFinite() ? "gradient"
+                         : !next_.allFinite() ? "parameters"
+                                              : nullptr;
+      if (what) {
+        stop(PretrainResult::Status::kDiverged,
+             diverged_message(std::max(bad, 0), epoch,
+                              "at epoch " + std::to_string(epoch) + ", step " +
+                                  std::to_string(steps + 1) + " (non-finite " + what + ")",
+                              cfg_));
+        return false;
+      }
+      critic_.parameters() = next_;
+      j_sum[0] += j[0];
+      j_sum[1] += j[1];
+      ++result_.steps;
+      if (cancel_ && cancel_->load()) {
+        stop(PretrainResult::Status::kCancelled,
+             "cancelled during epoch " + std::to_string(epoch) +
+                 (cfg_.out_path.empty()
+                      ? std::string()
+                      : "; " + cfg_.out_path + " keeps epoch " + std::to_string(epoch - 1)));
+        return false;
+      }
+    }
+    for (std::size_t h = 0; h < 2; ++h) prog.heads[h].j = steps ? j_sum[h] / double(steps) : 0;
+    result_.steps_per_head += steps;
+    return true;
+  }
+
+  PretrainResult stop(PretrainResult::Status status, std::string message) {
+    result_.status = status;
+    result_.message = std::move(message);
+    return finish();
+  }
+
+  PretrainResult finish() {
+    result_.seconds = elapsed();
+    result_.config = cfg_;
+    return result_;
+  }
+
+  const Clock::time_point start_ = Clock::now();
+  const PixelExperience& ex_;
+  const PretrainConfig& cfg_;
+  const ProgressCallback& progress_;
+  const std::atomic<bool>* cancel_;
+  PixelCritic<T> critic_;
+  PixelSurrogateObjective<T> objective_;
+  const std::vector<std::int64_t> probe_rows_;
+  nn::Matrix<T> probe_obs_, probe_action_;
+  std::mt19937_64 order_rng_;
+  GaussianSource gauss_;
+  std::vector<std::int64_t> order_, rows_, next_rows_;
+  nn::Vector<T> u_, grad_, step_, next_;
+  nn::Matrix<T> obs2_, action2_;
+  PretrainResult result_;
+};
+
+}  // namespace
+
+PretrainResult pretrain_pixels(const PixelExperience& experience, const PretrainConfig& config,
+                               const ProgressCallback& progress, const std::atomic<bool>* cancel) {
+  PretrainConfig cfg = config;
+  cfg.validate();
+  const Experience& states = experience.states;
+  if (cfg.objective != Objective::kSurrogate)
+    throw std::invalid_argument(
+        "a pixel critic pretrains with the surrogate objective only (the exact one is batched for "
+        "MLPs)");
+  if (cfg.activation != nn::ActivationKind::kReLU)
+    throw std::invalid_argument("a pixel critic's Q trunks are ReLU MLPs (SAC-AE's), not " +
+                                nn::to_string(cfg.activation));
+  if (states.num_pairs() == 0)
+    throw std::invalid_argument(
+        "the experience has no (s, a, s', a') pairs (every episode needs two or more steps)");
+  if (!cfg.task.empty() && cfg.task != states.task)
+    throw std::invalid_argument("the experience is of task '" + states.task + "', expected '" +
+                                cfg.task + "'");
+  PixelCriticSpec spec;
+  spec.action_dim = states.action_dim;
+  spec.image_size = experience.frame.height;
+  spec.frame_stack = experience.frame_stack;
+  spec.hidden = cfg.hidden;
+  std::unique_ptr<PixelCritic<float>> init;
+  if (cfg.init_path.empty()) {
+    init = make_pixel_critic<float>(spec, cfg.seed);
+  } else {
+    try {  // a bad init file is bad input, refused before any work
+      init = load_pixel_critic<float>(cfg.init_path);
+    } catch (const nn::CheckpointError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    const PixelCriticSpec& s = init->spec();
+    if (s.action_dim != spec.action_dim || s.image_size != spec.image_size ||
+        s.frame_stack != spec.frame_stack)
+      throw std::invalid_argument(
+          cfg.init_path + ": pixel critic for " + std::to_string(s.frame_stack) + " frames of " +
+          std::to_string(s.image_size) + "x" + std::to_string(s.image_size) + " and action " +
+          std::to_string(s.action_dim) + ", the experience has " +
+          std::to_string(spec.frame_stack) + " of " + std::to_string(spec.image_size) + "x" +
+          std::to_string(spec.image_size) + " and action " + std::to_string(spec.action_dim));
+    cfg.hidden = s.hidden;
+    for (auto it = init->metadata.begin(); it != init->metadata.end();)
+      it = it->first.rfind("pretrain.", 0) == 0 ? init->metadata.erase(it) : std::next(it);
+  }
+  if (cfg.task.empty()) cfg.task = states.task;
+  if (!cfg.out_path.empty()) {
+    const auto dir = std::filesystem::path(cfg.out_path).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir))
+      throw nn::CheckpointError(cfg.out_path + ": directory " + dir.string() + " does not exist");
+  }
+  return cfg.use_double() ? PixelRun<double>(experience, cfg, *init, progress, cancel).run()
+                          : PixelRun<float>(experience, cfg, *init, progress, cancel).run();
 }
 
 nlohmann::json to_json(const NtkMetrics& m) {

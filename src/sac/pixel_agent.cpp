@@ -490,4 +490,46 @@ void PixelSacAgent::load(const nn::SafeTensors& st) {
   set_rng_state(explore_rng_, st.meta("rng.explore"));
 }
 
+// ---- The critic alone ------------------------------------------------------------------------
+
+std::map<std::string, std::string> PixelSacAgent::pixel_critic_metadata() const {
+  auto m = metadata();
+  m.erase("decoder");
+  m["format"] = "ntk_sac.pixel_critic";
+  return m;
+}
+
+void PixelSacAgent::save_critic(nn::SafeTensors& st) const {
+  for (const auto& [k, v] : pixel_critic_metadata()) st.metadata[k] = v;
+  add_net(st, critic_convs_, "encoder.");
+  add_net(st, critic_head_, "encoder.");
+  add_net(st, q1_, "Q1.trunk.");
+  add_net(st, q2_, "Q2.trunk.");
+}
+
+void PixelSacAgent::load_critic(const nn::SafeTensors& st) {
+  const auto format = st.metadata.find("format");
+  if (format == st.metadata.end() || format->second != "ntk_sac.pixel_critic") {
+    const auto obs = st.metadata.find("obs_dim");
+    throw nn::CheckpointError(
+        st.source + ": not a pixel critic (format '" +
+        (format == st.metadata.end() ? std::string() : format->second) + "'" +
+        (obs == st.metadata.end() ? "" : ", a state critic of obs_dim " + obs->second) +
+        "); a pixel agent starts from a critic pretrained on a pixel bag");
+  }
+  for (const auto& [key, value] : pixel_critic_metadata()) {
+    const auto found = st.metadata.find(key);
+    if (found == st.metadata.end())
+      throw nn::CheckpointError(st.source + ": metadata '" + key + "' is missing");
+    if (found->second != value)
+      throw nn::CheckpointError(st.source + ": " + key + " is " + found->second +
+                                " in the critic file, this agent has " + value);
+  }
+  read_net(st, critic_convs_, "encoder.");
+  read_net(st, critic_head_, "encoder.");
+  read_net(st, q1_, "Q1.trunk.");
+  read_net(st, q2_, "Q2.trunk.");
+  target_group_.parameters() = critic_group_.parameters();
+}
+
 }  // namespace ntk_sac::sac

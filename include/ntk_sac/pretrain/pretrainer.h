@@ -14,6 +14,7 @@
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/pretrain/pixel_experience.h"
 #include "ntk_sac/sac/config.h"
 
 namespace ntk_sac::pretrain {
@@ -131,6 +132,18 @@ using ProgressCallback = std::function<void(const EpochProgress&)>;
 PretrainResult pretrain(const Experience& experience, const PretrainConfig& config,
                         const ProgressCallback& progress = {},
                         const std::atomic<bool>* cancel = nullptr);
+
+/// Algorithm 1 on SAC+AE's pixel critic (pixel_critic.h) over all its parameters, encoder
+/// included: per minibatch of pairs one SGD ascent step on J_SUR = J_1 + J_2 with one U over
+/// every parameter (the heads share the encoder, so they step together; J_k is each head's
+/// Eq. 12). config.hidden gives the ReLU Q trunks (SAC-AE's; activation must be relu), the
+/// encoder is SAC-AE's with the experience's frame stack and image size; init_path must be a
+/// pixel critic of that architecture; the NTK probe is that of pixel_ntk(). HeadStats::j is J_k.
+/// Throws std::invalid_argument before any work as pretrain() does, and for a state critic as
+/// init_path, the exact objective or another activation.
+PretrainResult pretrain_pixels(const PixelExperience& experience, const PretrainConfig& config,
+                               const ProgressCallback& progress = {},
+                               const std::atomic<bool>* cancel = nullptr);
 
 nlohmann::json to_json(const NtkMetrics& m);
 nlohmann::json to_json(const PretrainConfig& c);

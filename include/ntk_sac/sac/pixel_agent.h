@@ -127,6 +127,19 @@ class PixelSacAgent {
   /// state-SAC file or has another frame stack, image size, action size or architecture.
   void load(const nn::SafeTensors& st);
 
+  // ---- The critic alone: a pretrained critic (ntk_sac pretrain on a pixel bag) to start from --
+  /// The critic as pytorch_sac_ae's Critic state_dict (encoder.convs.N.*, encoder.fc.*,
+  /// encoder.ln.*, Q1.trunk.*, Q2.trunk.*) with metadata format ntk_sac.pixel_critic and the
+  /// architecture (pixel_critic_metadata()).
+  void save_critic(nn::SafeTensors& st) const;
+  /// Starts from a critic file: the critic, the target critic (a copy, as critic_target's
+  /// load_state_dict) and the actor's tied convolutions take its values; the actor's own fc, ln
+  /// and trunk stay. A CheckpointError naming the source when it is a state critic, a whole
+  /// agent, or of another frame stack, image size, action size or architecture.
+  void load_critic(const nn::SafeTensors& st);
+  /// The metadata a pixel critic file of this architecture carries.
+  std::map<std::string, std::string> pixel_critic_metadata() const;
+
  private:
   void encode_target_inputs(const Batch& batch, const nn::MatrixF& next_eps);
   std::map<std::string, std::string> metadata() const;
