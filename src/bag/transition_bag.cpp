@@ -515,11 +515,12 @@ pretrain::Frame from_message(const ntk_sac::Frame& m, std::uint32_t source) {
 // ---- Writer ---------------------------------------------------------------------------------
 
 TransitionBagWriter::TransitionBagWriter(const std::string& path, const std::string& topic,
-                                         double dt, std::uint32_t chunk_threshold)
+                                         double dt, std::uint32_t chunk_threshold, bool lz4)
     : path_(path), topic_(topic), dt_(dt), bag_(std::make_unique<rosbag::Bag>()) {
   if (!(dt > 0)) throw BagError(path + ": time step must be positive");
   try {
     bag_->setChunkThreshold(chunk_threshold);
+    if (lz4) bag_->setCompression(rosbag::compression::LZ4);
     bag_->open(path_ + ".active", rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
     throw BagError("cannot write " + path_ + ": " + e.what());
@@ -784,7 +785,10 @@ pretrain::PixelExperience read_pixel_experience(const std::vector<std::string>& 
 bool has_frames(const std::string& path) {
   try {
     const std::string file = nn::read_regular_file(path);
-    if (!structure_problem(file.data(), file.data() + file.size()).empty()) return false;
+    // structure_problem() walks records after the magic: anything else is not a bag.
+    if (file.size() < 13 || std::memcmp(file.data(), "#ROSBAG V2.0\n", 13) != 0 ||
+        !structure_problem(file.data(), file.data() + file.size()).empty())
+      return false;
     rosbag::Bag bag;
     bag.open(path, rosbag::bagmode::Read);
     rosbag::View view(bag, rosbag::TypeQuery(frame_type()));

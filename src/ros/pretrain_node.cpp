@@ -11,6 +11,7 @@
 #include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/pretrain/pixel_critic.h"
 #include "ntk_sac/ros/params.h"
 #include "ntk_sac/tasks/image.h"
 
@@ -156,7 +157,8 @@ bool PretrainNode::on_clear_buffer(std_srvs::Trigger::Request&, std_srvs::Trigge
 
 std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
                                   pretrain::PretrainConfig& config,
-                                  pretrain::Experience& experience, pretrain::StepAudit& audit,
+                                  pretrain::Experience& experience,
+                                  pretrain::PixelExperience& pixels, pretrain::StepAudit& audit,
                                   std::string& heatmap, std::vector<std::string>& warnings) {
   for (double v : {req.a, req.b, req.mu, req.lr}) {
     if (!std::isfinite(v) || v < 0) return "a, b, mu and lr must be finite and >= 0";
@@ -180,7 +182,29 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
     if (heatmap.empty())
       return "heatmap " + req.heatmap + " is outside the output directory " + params_.output_dir;
   }
-  if (!req.init_checkpoint.empty()) {
+  // Pixel bags (with ntk_sac/Frame frames) pretrain SAC+AE's pixel critic, state bags and the
+  // buffer a state critic; an init_checkpoint of the other kind is refused.
+  const bool pixel = !req.bags.empty() && bag::has_frames(req.bags.front());
+  pixels = {};
+  pretrain::PixelCriticSpec pixel_spec;
+  if (!req.init_checkpoint.empty() && fs::is_regular_file(req.init_checkpoint) &&
+      pretrain::is_pixel_critic_file(req.init_checkpoint) != pixel)
+    return "init_checkpoint " + req.init_checkpoint + " is a " + (pixel ? "state" : "pixel") +
+           " critic, the experience " +
+           (pixel ? "bag " + req.bags.front() + " is a pixel bag"
+                  : std::string("has states only (no frames)"));
+  if (pixel && !req.init_checkpoint.empty() && fs::is_regular_file(req.init_checkpoint)) {
+    try {
+      pixel_spec = pretrain::load_pixel_critic<float>(req.init_checkpoint)->spec();
+    } catch (const std::exception& e) {
+      return std::string("init_checkpoint: ") + e.what();
+    }
+    const std::vector<int> hidden(req.hidden.begin(), req.hidden.end());
+    if (!hidden.empty() && hidden != pixel_spec.hidden)
+      return "hidden " + nn::format_widths(hidden) + " contradicts init_checkpoint " +
+             req.init_checkpoint + ", a pixel critic of hidden " +
+             nn::format_widths(pixel_spec.hidden);
+  } else if (!req.init_checkpoint.empty()) {
     if (!fs::is_regular_file(req.init_checkpoint))
       return "init_checkpoint " + req.init_checkpoint + " does not exist";
     // The checkpoint's architecture is the critic's: a request naming another contradicts it.
@@ -220,6 +244,14 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
         warnings.push_back(std::to_string(audit.duplicates) +
                            " buffered (episode, step) received more than once, later copies "
                            "dropped (call ~clear_buffer between replays)");
+    } else if (pixel) {
+      bag::ReadOptions options;
+      options.topic.clear();
+      options.task = req.task;
+      pixels = bag::read_pixel_experience(
+          std::vector<std::string>(req.bags.begin(), req.bags.end()), options,
+          pixel_spec.frame_stack, pixel_spec.image_size, /*frame_topic=*/"", &warnings);
+      experience = pixels.states;
     } else {
       bag::ReadOptions options;
       options.topic.clear();  // any topic: rosbag record writes e.g. `transition`
@@ -238,18 +270,22 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   config = pretrain::PretrainConfig();
   config.task = experience.task;
   try {
-    pretrain::resolve_hyperparameters(req.task.empty() ? experience.task : req.task,
-                                      explicit_hyperparameters(req), config, true,
-                                      params_.config_dir);
+    // Pixel critics: the paper's a = b = 1, mu 1e-4 for every task, SAC-AE's batch of 128 (the
+    // presets are those of state critics).
+    auto given = explicit_hyperparameters(req);
+    if (pixel && !given.batch) given.batch = 128;
+    pretrain::resolve_hyperparameters(req.task.empty() ? experience.task : req.task, given, config,
+                                      !pixel, params_.config_dir);
   } catch (const std::exception& e) {
     return e.what();
   }
   config.seed = req.seed;
   config.hidden.assign(req.hidden.begin(), req.hidden.end());
-  if (config.hidden.empty()) config.hidden = params_.hidden;
+  if (config.hidden.empty()) config.hidden = pixel ? pixel_spec.hidden : params_.hidden;
   try {
     config.activation =
-        nn::parse_activation(req.activation.empty() ? params_.activation : req.activation);
+        pixel ? nn::ActivationKind::kReLU  // SAC-AE's Q trunks
+              : nn::parse_activation(req.activation.empty() ? params_.activation : req.activation);
     config.objective = pretrain::parse_objective(params_.objective);
     config.precision = pretrain::parse_precision(params_.precision);
     config.init_path = req.init_checkpoint;
@@ -288,10 +324,11 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
   const auto start = std::chrono::steady_clock::now();
   pretrain::PretrainConfig config;
   pretrain::Experience experience;
+  pretrain::PixelExperience pixels;
   pretrain::StepAudit audit;
   std::string heatmap;
   std::vector<std::string> warnings;
-  const std::string problem = prepare(req, config, experience, audit, heatmap, warnings);
+  const std::string problem = prepare(req, config, experience, pixels, audit, heatmap, warnings);
   if (!problem.empty()) {
     res.message = "refused: " + problem;
     ROS_WARN("pretrain_node: %s", res.message.c_str());
@@ -307,21 +344,20 @@ bool PretrainNode::on_pretrain(ntk_sac::PretrainCritic::Request& req,
            static_cast<long long>(experience.num_pairs()), experience.task.c_str(), config.a,
            config.b, config.mu, config.lr, config.epochs, config.batch, config.out_path.c_str());
   try {
-    const pretrain::PretrainResult result = pretrain::pretrain(
-        experience, config,
-        [&](const pretrain::EpochProgress& p) {
-          ntk_sac::PretrainProgress msg;
-          msg.header.stamp = ros::Time::now();
-          msg.epoch = p.epoch;
-          msg.epochs = p.epochs;
-          msg.objective = p.heads[0].j;
-          msg.mean_diagonal = p.heads[0].mean_diagonal;
-          msg.mean_abs_offdiagonal = p.heads[0].mean_abs_off_diagonal;
-          msg.elapsed =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-          progress_pub_.publish(msg);
-        },
-        &cancel_);
+    const auto publish = [&](const pretrain::EpochProgress& p) {
+      ntk_sac::PretrainProgress msg;
+      msg.header.stamp = ros::Time::now();
+      msg.epoch = p.epoch;
+      msg.epochs = p.epochs;
+      msg.objective = p.heads[0].j;
+      msg.mean_diagonal = p.heads[0].mean_diagonal;
+      msg.mean_abs_offdiagonal = p.heads[0].mean_abs_off_diagonal;
+      msg.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      progress_pub_.publish(msg);
+    };
+    const pretrain::PretrainResult result =
+        pixels.frame_stack > 0 ? pretrain::pretrain_pixels(pixels, config, publish, &cancel_)
+                               : pretrain::pretrain(experience, config, publish, &cancel_);
     res.success = result.ok();
     res.message = result.ok() ? "pretrained " + std::to_string(result.steps_per_head) +
                                     " steps per head on " + std::to_string(result.pairs) + " pairs"

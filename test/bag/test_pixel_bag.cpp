@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "ntk_sac/bag/transition_bag.h"
 
@@ -54,8 +55,9 @@ pretrain::Transition transition(std::uint32_t e, std::uint32_t s) {
 // Episodes of `steps` transitions, written as collect --pixels does: frame 0 after the reset,
 // frame k + 1 after transition k. `change` may alter a frame before it is written.
 template <typename Change>
-void write_pixel_bag(const std::string& file, int episodes, int steps, Change change) {
-  TransitionBagWriter w(file);
+void write_pixel_bag(const std::string& file, int episodes, int steps, Change change,
+                     bool lz4 = false) {
+  TransitionBagWriter w(file, kDefaultTopic, 0.01, 768 * 1024, lz4);
   for (int e = 0; e < episodes; ++e) {
     auto f0 = frame(std::uint32_t(e), 0);
     change(f0);
@@ -110,6 +112,14 @@ TEST_F(PixelBagTest, TransitionsAndFramesRoundTripAsStacks) {
   }
   // The transitions are those of a state bag: the same bag pretrains a state critic.
   EXPECT_EQ(read_experience({path("p.bag")}).num_pairs(), 6);
+  // LZ4-compressed chunks (collect --lz4) read the same.
+  write_pixel_bag(
+      path("lz4.bag"), 2, 4, [](pretrain::Frame&) {}, true);
+  const auto z = read_pixel_experience({path("lz4.bag")}, {}, 3, kSize);
+  EXPECT_EQ(z.pixels, e.pixels);
+  EXPECT_EQ(z.stacks, e.stacks);
+  EXPECT_EQ(z.states.state_action, e.states.state_action);
+  EXPECT_LT(fs::file_size(path("lz4.bag")), fs::file_size(path("p.bag")));
 }
 
 TEST_F(PixelBagTest, StateBagIsNotAPixelBag) {
@@ -122,6 +132,15 @@ TEST_F(PixelBagTest, StateBagIsNotAPixelBag) {
   const auto err = error_of([&] { read_pixel_experience({path("s.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err, path("s.bag"));
   EXPECT_CONTAINS(err, "not a pixel bag");
+}
+
+TEST_F(PixelBagTest, AnythingButABagHasNoFrames) {
+  std::ofstream(path("junk.bag")) << std::string(300, 'x');
+  std::ofstream(path("short.bag")) << "#ROS";
+  EXPECT_FALSE(has_frames(path("junk.bag")));
+  EXPECT_FALSE(has_frames(path("short.bag")));
+  EXPECT_FALSE(has_frames(path("missing.bag")));
+  EXPECT_FALSE(has_frames(dir_.string()));  // a directory
 }
 
 TEST_F(PixelBagTest, WrongFrameSizeNamesBagAndMessage) {

@@ -198,6 +198,31 @@ grep -q "loop.step = '99999999999' is not an integer in \[0, 300\]" "$tmp/err" |
   fail "absurd step: $(cat "$tmp/err")"
 if grep -q "^done" "$tmp/out"; then fail "absurd step: reported done"; fi
 
+# ---- pixels: collect --pixels, a pixel critic pretrained and its NTK, bad pairings refused ---------
+pbag=$tmp/pixels.bag
+expect_status 0 "collect --pixels" -- "$bin" collect --task cartpole_swingup --episodes 1 --seed 2 \
+  --pixels --out "$pbag"
+grep -q "125 transitions of cartpole_swingup (1 episodes, seed 2, action repeat 8)" "$tmp/out" ||
+  fail "collect --pixels: not PlaNet's action repeat 8 for cartpole: $(cat "$tmp/out")"
+grep -q "126 frames 84x84 on /frame" "$tmp/out" || fail "collect --pixels: frames: $(cat "$tmp/out")"
+info=$(PATH=/usr/bin:$PATH rosbag info "$pbag" 2>&1)
+if echo "$info" | grep -q "/frame .*126 msgs .*ntk_sac/Frame" &&
+  echo "$info" | grep -q "/transition .*125 msgs"; then pass "rosbag info reads the pixel bag"
+else fail "rosbag info on the pixel bag: $info"; fi
+ppre() { "$bin" pretrain --bag "$pbag" --hidden 16 --probe-n 4 --epochs 1 --batch 64 --json "$@"; }
+expect_status 0 "pretrain a pixel critic" -- ppre --out "$tmp/pixel.safetensors"
+json_check "$tmp/out" "j['status'] == 'done' and j['config']['mu'] == 1e-4 and j['config']['a'] == 1 and j['config']['b'] == 1 and j['steps'] == 2 and j['pairs'] == 124" \
+  "pretrain on a pixel bag: mu 1e-4, a = b = 1, both heads stepping together"
+expect_status 0 "ntk of the pixel critic" -- "$bin" ntk --critic "$tmp/pixel.safetensors" --bag "$pbag" --n 4 --json
+json_check "$tmp/out" "j['n'] == 4 and j['mean_diagonal'] > 0" "ntk on a pixel critic and a pixel bag"
+expect_status 2 "a state critic on a pixel bag" -- ppre --init "$tmp/preset.safetensors" --out "$tmp/x.safetensors"
+grep -q "not a pixel critic (a state critic of obs_dim 5)" "$tmp/err" || fail "state critic on pixels: $(cat "$tmp/err")"
+expect_status 2 "a pixel critic on a state bag" -- pretrain --no-preset --init "$tmp/pixel.safetensors" \
+  --out "$tmp/y.safetensors"
+grep -q "a pixel critic (encoder + MLP); it pretrains on a pixel bag" "$tmp/err" || fail "pixel critic on states: $(cat "$tmp/err")"
+expect_status 2 "ntk: a pixel critic on a state bag" -- "$bin" ntk --critic "$tmp/pixel.safetensors" --bag "$bag" --n 4
+grep -q "has no frames" "$tmp/err" || fail "ntk pixel critic on states: $(cat "$tmp/err")"
+
 if [ $failures -gt 0 ]; then
   echo "$failures check(s) failed" >&2
   exit 1

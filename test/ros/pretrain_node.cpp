@@ -23,6 +23,7 @@
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/pretrain/pixel_critic.h"
 #include "ntk_sac/pretrain/pretrainer.h"
 #include "ntk_sac/tasks/image.h"
 
@@ -528,4 +529,67 @@ TEST_F(PretrainNodeTest, BufferedTransitions) {
 
 int main(int argc, char** argv) {
   return ntk_sac::test::run_graph_tests(argc, argv, "pretrain_node_test", 2);
+}
+
+TEST_F(PretrainNodeTest, PixelBagsPretrainAPixelCriticAndRefuseAStateOne) {
+  // One cartpole episode at PlaNet's action repeat with 12x12 frames, and a small pixel critic of
+  // that size (the node's default is SAC-AE's 84x84 critic).
+  namespace pt = ntk_sac::pretrain;
+  const std::string pixel_bag = dir_ + "/pixels.bag";
+  {
+    ntk_sac::bag::TransitionBagWriter w(pixel_bag);
+    pt::CollectOptions o;
+    o.task = "cartpole_swingup";
+    o.episodes = 1;
+    o.action_repeat = pt::pixel_action_repeat(o.task);
+    pt::collect_random_pixels(
+        o, 12, [&](const pt::Transition& t) { w.write(t); },
+        [&](const pt::Frame& f) { w.write(f); });
+    w.close();
+  }
+  pt::PixelCriticSpec spec;
+  spec.action_dim = 1;
+  spec.image_size = 12;
+  spec.filters = 4;
+  spec.strides = {2, 1};
+  spec.feature_dim = 8;
+  spec.hidden = {16};
+  const std::string pixel_init = dir_ + "/pixel_init.safetensors";
+  pt::save_pixel_critic(pixel_init, *pt::make_pixel_critic<float>(spec, 1));
+  ntk_sac::PretrainCritic srv = small_request("pixel/critic.safetensors");
+  srv.request.bags = {pixel_bag};
+  srv.request.hidden.clear();
+  srv.request.init_checkpoint = pixel_init;
+  srv.request.epochs = 1;
+  srv.request.lr = 1e-6;
+  ASSERT_TRUE(ros::service::call(kService, srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  EXPECT_EQ(srv.response.pairs, 124u);
+  EXPECT_TRUE(pt::is_pixel_critic_file(srv.response.checkpoint));
+  EXPECT_EQ(pt::load_pixel_critic<float>(srv.response.checkpoint)->metadata.at("pretrain.a"),
+            "1");  // the paper's pixel setting, not the test preset's a = 2.5
+  EXPECT_EQ(srv.response.before.n, 16u);
+  ASSERT_TRUE(progress_.wait_any(5.0, 0));
+  ros::WallDuration(0.5).sleep();  // the last progress messages
+  {
+    auto state = small_request("state_on_pixels.safetensors");
+    state.request.bags = {pixel_bag};
+    const std::string state_init = dir_ + "/state_init.safetensors";
+    pt::CriticSpec cs;
+    cs.obs_dim = 5;
+    cs.action_dim = 1;
+    cs.hidden = {32, 32};
+    pt::save_critic(state_init, pt::make_critic<double>(cs, 1));
+    state.request.init_checkpoint = state_init;
+    expect_refused(state, "init_checkpoint " + state_init +
+                              " is a state critic, the experience bag " + pixel_bag +
+                              " is a pixel bag");
+  }
+  {
+    auto pixel = small_request("pixel_on_states.safetensors");
+    pixel.request.hidden.clear();
+    pixel.request.init_checkpoint = pixel_init;
+    expect_refused(pixel, "init_checkpoint " + pixel_init +
+                              " is a pixel critic, the experience has states only");
+  }
 }

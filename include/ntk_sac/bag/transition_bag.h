@@ -46,8 +46,11 @@ pretrain::Frame from_message(const ntk_sac::Frame& m, std::uint32_t source);
 /// Message and header stamps are simulated time: 1 s + index * dt.
 class TransitionBagWriter {
  public:
+  /// `lz4`: chunks compressed with LZ4 (as `rosbag record --lz4`; rosbag tools and the reader
+  /// read them through the index).
   TransitionBagWriter(const std::string& path, const std::string& topic = kDefaultTopic,
-                      double dt = 0.01, std::uint32_t chunk_threshold = 768 * 1024);
+                      double dt = 0.01, std::uint32_t chunk_threshold = 768 * 1024,
+                      bool lz4 = false);
   ~TransitionBagWriter();  ///< closes if still open (errors are swallowed: call close())
   TransitionBagWriter(const TransitionBagWriter&) = delete;
   TransitionBagWriter& operator=(const TransitionBagWriter&) = delete;

@@ -69,8 +69,9 @@ class PretrainNode {
   /// Checks and builds the config and experience; returns an error message or "". Warnings of
   /// the bag reader (e.g. a truncated bag) or of the buffer's audit are appended to `warnings`.
   std::string prepare(const ntk_sac::PretrainCritic::Request& req, pretrain::PretrainConfig& config,
-                      pretrain::Experience& experience, pretrain::StepAudit& audit,
-                      std::string& heatmap, std::vector<std::string>& warnings);
+                      pretrain::Experience& experience, pretrain::PixelExperience& pixels,
+                      pretrain::StepAudit& audit, std::string& heatmap,
+                      std::vector<std::string>& warnings);
 
   ros::NodeHandle nh_, pnh_;
   PretrainNodeParams params_;
