@@ -187,17 +187,15 @@ std::string PretrainNode::prepare(const ntk_sac::PretrainCritic::Request& req,
   const bool pixel = !req.bags.empty() && bag::has_frames(req.bags.front());
   pixels = {};
   pretrain::PixelCriticSpec pixel_spec;
-  if (!req.init_checkpoint.empty() && fs::is_regular_file(req.init_checkpoint) &&
-      pretrain::is_pixel_critic_file(req.init_checkpoint) != pixel)
-    return "init_checkpoint " + req.init_checkpoint + " is a " + (pixel ? "state" : "pixel") +
-           " critic, the experience " +
-           (pixel ? "bag " + req.bags.front() + " is a pixel bag"
-                  : std::string("has states only (no frames)"));
+  if (!pixel && !req.init_checkpoint.empty() && pretrain::is_pixel_critic_file(req.init_checkpoint))
+    return "init_checkpoint " + req.init_checkpoint +
+           " is a pixel critic, the experience has states only (no frames)";
   if (pixel && !req.init_checkpoint.empty() && fs::is_regular_file(req.init_checkpoint)) {
-    try {
+    try {  // a state critic: "not a pixel critic (a state critic of obs_dim N); ..."
       pixel_spec = pretrain::load_pixel_critic<float>(req.init_checkpoint)->spec();
     } catch (const std::exception& e) {
-      return std::string("init_checkpoint: ") + e.what();
+      return std::string("init_checkpoint: ") + e.what() + " (the bag " + req.bags.front() +
+             " is a pixel bag)";
     }
     const std::vector<int> hidden(req.hidden.begin(), req.hidden.end());
     if (!hidden.empty() && hidden != pixel_spec.hidden)

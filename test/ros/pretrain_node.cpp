@@ -581,9 +581,8 @@ TEST_F(PretrainNodeTest, PixelBagsPretrainAPixelCriticAndRefuseAStateOne) {
     cs.hidden = {32, 32};
     pt::save_critic(state_init, pt::make_critic<double>(cs, 1));
     state.request.init_checkpoint = state_init;
-    expect_refused(state, "init_checkpoint " + state_init +
-                              " is a state critic, the experience bag " + pixel_bag +
-                              " is a pixel bag");
+    expect_refused(state, "init_checkpoint: " + state_init +
+                              ": not a pixel critic (a state critic of obs_dim 5)");
   }
   {
     auto pixel = small_request("pixel_on_states.safetensors");
