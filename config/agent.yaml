@@ -6,7 +6,7 @@
 steps: 1000000  # training environment steps (agent steps) in all
 seed: 1  # seed of the networks, the replay sampling, the policy noise and the episodes
 out: ""  # run directory: config.yaml, CSVs, checkpoints; a run there is resumed
-critic_init: ""  # double critic (safetensors) both critics and the target start from; empty: the agent's own random initialisation (only read when a run starts)
+critic_init: ""  # double critic (safetensors) both critics and the target start from (a pixel run: a pixel critic, encoder included, whose convolutions the actor shares); empty: the agent's own random initialisation (only read when a run starts)
 eval_every: 10000  # evaluate after the training episode in which the step count reaches a multiple of this (and at the end)
 eval_episodes: 10  # deterministic episodes per evaluation (0: none)
 checkpoint_every: 10000  # training steps between checkpoints (also at the end and on SIGINT)

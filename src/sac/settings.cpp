@@ -256,7 +256,8 @@ std::vector<Setting> make_table() {
           [](auto& c) -> auto& { return c.out; }, {}, resumable),
       make(
           "critic_init",
-          "double critic (safetensors) both critics and the target start from; "
+          "double critic (safetensors) both critics and the target start from (a pixel run: a "
+          "pixel critic, encoder included, whose convolutions the actor shares); "
           "empty: the agent's own random initialisation (only read when a run starts)",
           [](auto& c) -> auto& { return c.critic_init; }, {}, resumable),
       make(
@@ -579,9 +580,6 @@ void SacConfig::validate() const {
 
 void TrainConfig::validate() const {
   require(!task.empty(), "task: required");
-  require(!pixels || critic_init.empty(),
-          "critic_init: a pixel run starts from its own initialisation (critic files are state "
-          "critics)");
   TrainConfig resolved = *this;
   resolve_fourier_scales(resolved);
   resolve_action_repeat(resolved);

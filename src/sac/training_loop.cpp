@@ -211,20 +211,26 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
   if (!config_.critic_init.empty() && !has_checkpoint) {
     if (!fs::is_regular_file(config_.critic_init))
       throw std::invalid_argument("critic_init: no file '" + config_.critic_init + "'");
-    check_critic_file(config_.critic_init, spec);
+    if (!config_.pixels) check_critic_file(config_.critic_init, spec);
   }
-  if (files_) check_run_directory(has_checkpoint);
 
   nn::set_num_threads(config_.resolved_threads());
   if (config_.pixels) {
-    agent_ =
+    auto pixel =
         std::make_unique<PixelLoopAgent>(shape_.action_dim, config_.pixel_agent(), config_.seed);
+    // A pixel critic file (pretrained on a pixel bag) is checked by loading it into the agent,
+    // before the run directory is touched; a resumed run then takes its checkpoint's instead.
+    if (!config_.critic_init.empty() && !has_checkpoint)
+      pixel->agent().load_critic(nn::load_safetensors(config_.critic_init));
+    pixel_ = pixel.get();
+    agent_ = std::move(pixel);
   } else {
     auto state = std::make_unique<StateLoopAgent>(shape_.obs_dim, shape_.action_dim, config_.sac,
                                                   config_.seed, shape_.episode_length);
     state_ = state.get();
     agent_ = std::move(state);
   }
+  if (files_) check_run_directory(has_checkpoint);
   action_.resize(shape_.action_dim);
   last_obs_.resize(observation_size());
   episode_actions_.reserve(std::size_t(shape_.episode_length) * action_size());
@@ -303,7 +309,7 @@ void TrainingLoop::check_run_directory(bool has_checkpoint) {
 }
 
 void TrainingLoop::start_fresh() {
-  if (!config_.critic_init.empty()) agent().set_critic(load_critic(config_.critic_init));
+  if (!config_.critic_init.empty() && state_) agent().set_critic(load_critic(config_.critic_init));
   if (!files_) return;
   const fs::path out(config_.out);
   TrainConfig used = config_;
@@ -313,7 +319,7 @@ void TrainingLoop::start_fresh() {
   write_file(out / "train.csv", std::string(kTrainHeader) + "\n");
   write_file(out / "episodes.csv", std::string(kEpisodesHeader) + "\n");
   if (monitors_ntk()) write_file(out / "ntk.csv", std::string(kNtkHeader) + "\n");
-  if (state_) save_critic_init();
+  save_critic_init();
   eval_csv_.open(out / "eval.csv", std::ios::app);
   train_csv_.open(out / "train.csv", std::ios::app);
   episodes_csv_.open(out / "episodes.csv", std::ios::app);
@@ -321,19 +327,29 @@ void TrainingLoop::start_fresh() {
 }
 
 void TrainingLoop::save_critic_init() {
-  save_critic((fs::path(config_.out) / "critic_init.safetensors").string(), agent().critic(),
-              {{"task", config_.task}, {"step", "0"}});
+  const std::string path = (fs::path(config_.out) / "critic_init.safetensors").string();
+  if (pixel_) {
+    nn::SafeTensors st;
+    pixel_->agent().save_critic(st);
+    st.metadata["task"] = config_.task;
+    st.metadata["step"] = "0";
+    nn::save_safetensors(path, st);
+    return;
+  }
+  save_critic(path, agent().critic(), {{"task", config_.task}, {"step", "0"}});
 }
 
 void TrainingLoop::set_initial_critic(const std::string& path) {
   if (step_ > 0 || resumed_ || in_episode_)
     throw std::logic_error("training loop: a critic can only be set before the first step");
-  if (config_.pixels)
-    throw std::invalid_argument("critic_init: a pixel run starts from its own initialisation");
   if (!fs::is_regular_file(path))
     throw std::invalid_argument("critic_init: no file '" + path + "'");
-  check_critic_file(path, agent().critic_spec());
-  agent().set_critic(load_critic(path));
+  if (pixel_) {
+    pixel_->agent().load_critic(nn::load_safetensors(path));
+  } else {
+    check_critic_file(path, agent().critic_spec());
+    agent().set_critic(load_critic(path));
+  }
   config_.critic_init = path;
   if (!files_) return;
   TrainConfig used = config_;

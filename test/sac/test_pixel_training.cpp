@@ -86,6 +86,35 @@ std::string error_of(F make) {
   return "(no error)";
 }
 
+// A pixel critic file (what `pretrain` on a pixel bag writes) starts a pixel run: the run's
+// critic_init.safetensors is that critic, and it moved the agent's initial critic.
+TEST(PixelTraining, StartsFromAPixelCriticFile) {
+  const fs::path dir = fresh_dir("critic_init"), plain = fresh_dir("critic_init_plain");
+  TrainConfig c = tiny(dir);
+  c.steps = 20;  // before the first update
+  PixelSacConfig other = c.pixel_agent();
+  nn::SafeTensors start;
+  PixelSacAgent(1, other, c.seed + 1).save_critic(start);  // another seed: other values
+  fs::create_directories(plain);
+  const std::string file = (plain / "pixel_critic.safetensors").string();
+  nn::save_safetensors(file, start);
+  c.critic_init = file;
+  ASSERT_TRUE(session(c));
+  const auto used = nn::load_safetensors((dir / "critic_init.safetensors").string());
+  for (const auto& [name, tensor] : start.tensors()) {
+    ASSERT_TRUE(used.contains(name)) << name;
+    EXPECT_EQ(used.tensors().at(name).bytes, tensor.bytes) << name;
+  }
+  TrainConfig p = tiny(plain / "run");
+  p.steps = 20;
+  ASSERT_TRUE(session(p));
+  const auto own = nn::load_safetensors((plain / "run" / "critic_init.safetensors").string());
+  EXPECT_NE(own.tensors().at("encoder.fc.weight").bytes,
+            start.tensors().at("encoder.fc.weight").bytes);
+  fs::remove_all(dir);
+  fs::remove_all(plain);
+}
+
 TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   const fs::path dir = fresh_dir("run");
   ASSERT_TRUE(session(tiny(dir)));
@@ -198,9 +227,12 @@ TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
             }).find("image_size: the settings give 16 but the environment's frames are 84"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(fresh_out));  // refused before the run directory was made
-  fresh.critic_init = (state_dir / "critic.safetensors").string();
-  EXPECT_NE(error_of([&] { fresh.validate(); }).find("critic_init: a pixel run"),
+  fresh.critic_init = (state_dir / "critic.safetensors").string();  // a state critic
+  EXPECT_NE(error_of([&] {
+              TrainingLoop loop(fresh, shape_of(*task, fresh.task, 8, 16));
+            }).find("state critic"),
             std::string::npos);
+  EXPECT_FALSE(fs::exists(fresh_out));
   TrainConfig pendulum = tiny(fresh_dir("pendulum"));
   pendulum.task = "pendulum_swingup";
   EXPECT_NE(error_of([&] {

@@ -163,6 +163,7 @@ class TrainingLoop {
   std::ostream* progress_;
   std::unique_ptr<LoopAgent> agent_;
   StateLoopAgent* state_ = nullptr;  ///< agent_ in a state run, else null
+  PixelLoopAgent* pixel_ = nullptr;  ///< agent_ in a pixel run, else null
   bool files_ = false;               ///< config.out given: write the run directory
   bool resumed_ = false;
 
