@@ -32,7 +32,9 @@ if [ "${1:-}" = --sanitize ]; then
     ctest_args=(-R "^_ctest_ntk_sac_gtest_($(IFS='|'; echo "${gtests[*]}"))\$")
   fi
   export ROS_HOME=${ROS_HOME:-${ws}_asan/ros_home} ROS_LOG_DIR=${ROS_LOG_DIR:-${ws}_asan/ros_home/log}
-  export ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1
+  # allocator_may_return_null: the gtests of a failed allocation (a network too large for memory)
+  # need malloc to fail as in Release, not ASAN to abort.
+  export ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1:allocator_may_return_null=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   export LSAN_OPTIONS=suppressions=$repo/test/sanitizer/lsan.supp:print_suppressions=0
   echo "== build (AddressSanitizer, UndefinedBehaviorSanitizer)"

@@ -1,6 +1,7 @@
 // libFuzzer target: the experience bag reader, through rosbag for bags whose structure checks out
-// and through the recovery scanner for the rest, on the default topic or on any topic. A
-// BagError is a clean refusal; anything else is a finding.
+// and through the recovery scanner for the rest, on the default topic or on any topic, and the
+// pixel reader (frames beside the transitions; the seed's frames are 16x16) on bags with frames.
+// A BagError is a clean refusal; anything else is a finding.
 #include <unistd.h>
 
 #include <cstddef>
@@ -21,6 +22,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.topic = size % 2 ? bag::kDefaultTopic : "";
   try {
     bag::read_experience({path}, options);
+  } catch (const bag::BagError&) {
+  }
+  try {
+    if (bag::has_frames(path)) bag::read_pixel_experience({path}, options, 3, 16);
   } catch (const bag::BagError&) {
   }
   return 0;
