@@ -68,7 +68,9 @@ for t in "${targets[@]}"; do
   echo "== fuzz_$t for $seconds s"
   corpus=$out/corpus_$t
   mkdir -p "$corpus" "$out/findings_$t"
-  if "$bin" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=3072 -timeout=20 \
+  max_len=65536
+  [ "$t" = bag ] && max_len=262144  # the pixel bag seed (16x16 frames) is 149 KB
+  if "$bin" -max_total_time="$seconds" -max_len="$max_len" -rss_limit_mb=3072 -timeout=20 \
     -artifact_prefix="$out/findings_$t/" -print_final_stats=1 \
     "$corpus" "$repo/test/fuzz/seeds/$t" >"$out/fuzz_$t.log" 2>&1; then
     grep -E "stat::number_of_executed_units|cov:" "$out/fuzz_$t.log" | tail -2
