@@ -183,8 +183,7 @@ void gemm<double>(bool trans_a, bool trans_b, int m, int n, int k, double alpha,
 void set_num_threads(int threads) {
   g_threads = threads < 1 ? 1 : threads;
   Eigen::setNbThreads(g_threads);
-  omp_set_num_threads(g_threads);  // oneDNN's convolutions take OpenMP's default
-  openblas();                      // loaded (single-threaded) before the first product
+  openblas();  // loaded (single-threaded) before the first product
 }
 
 int num_threads() { return g_threads; }

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "ntk_sac/nn/blas.h"
+
 namespace ntk_sac::nn::detail {
 namespace {
 
@@ -64,8 +66,29 @@ void OneDnnConvolution::setup_port(Port& port, const memory::desc& user,
   port.to_user = dnnl::reorder(port.inner, port.user);
 }
 
+namespace {
+// oneDNN runs its kernels on OpenMP's default team: for the length of a call that is the
+// package's thread count (nn::set_num_threads), put back after. Set for the whole process it
+// made the state agents' updates allocate (gtest FourierCritic.NoAllocationInAnUpdateAfterWarmUp).
+class PackageThreads {
+ public:
+  PackageThreads() : saved_(omp_get_max_threads()) {
+    if (saved_ != num_threads()) omp_set_num_threads(num_threads());
+  }
+  ~PackageThreads() {
+    if (saved_ != num_threads()) omp_set_num_threads(saved_);
+  }
+  PackageThreads(const PackageThreads&) = delete;
+  PackageThreads& operator=(const PackageThreads&) = delete;
+
+ private:
+  int saved_;
+};
+}  // namespace
+
 void OneDnnConvolution::prepare(int rows) {
-  const int threads = omp_get_max_threads();  // oneDNN's kernels are planned for these
+  const int threads = num_threads();  // oneDNN's kernels are planned for these
+  const PackageThreads team;
   if (rows == rows_ && threads == threads_) return;
   const auto f32 = memory::data_type::f32;
   const auto& engine = cpu_engine();
@@ -173,6 +196,7 @@ void OneDnnConvolution::prepare(int rows) {
 
 void OneDnnConvolution::run(const dnnl::primitive& p, std::initializer_list<dnnl_exec_arg_t> args) {
   // The C call: the C++ one builds an argument map (allocations) at every call.
+  const PackageThreads team;
   if (dnnl_primitive_execute(p.get(), cpu_stream().get(), int(args.size()), args.begin()) !=
       dnnl_success)
     throw std::runtime_error("oneDNN: a convolution primitive failed to execute");
