@@ -312,13 +312,15 @@ foreach(node ${nodes})
 endforeach()
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_sac_update.py
-  scripts/check_pytorch.py scripts/load_pytorch_sac.py scripts/plot_study.py
+catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_pixels.py
+  bench/pytorch_sac_update.py scripts/check_pytorch.py scripts/load_pytorch_sac.py
+  scripts/load_pytorch_sac_ae.py scripts/plot_study.py
   scripts/pytorch_sac_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/ntk_sac_torch.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
-install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh scripts/build.sh
+install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh
+  bench/compare_pytorch_pixels.sh scripts/build.sh
   scripts/experiment.sh scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh
   scripts/slurm_study.sh
   scripts/test.sh
