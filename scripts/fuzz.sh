@@ -40,13 +40,23 @@ declare -A libraries=(
   [study]="-lntk_sac_study -lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support -lyaml-cpp")
 targets=(safetensors bag config study)
 
+# True when BIN is missing or older than any of the files after it. (No `ls -t | head` here: under
+# pipefail, head closing the pipe early kills ls with SIGPIPE once the listing outgrows a pipe write,
+# as it does in a clone with a long path.)
+stale() {
+  local bin=$1 f
+  shift
+  [ -x "$bin" ] || return 0
+  for f in "$@"; do [ "$f" -nt "$bin" ] && return 0; done
+  return 1
+}
+
 jobs=${NTK_SAC_JOBS:-$(nproc)}
 for t in "${targets[@]}"; do
   bin=$out/fuzz_$t
   srcs=("$repo/test/fuzz/fuzz_$t.cpp")
   for s in ${sources[$t]}; do srcs+=("$repo/$s"); done
-  newest=$(ls -t "${srcs[@]}" "$repo"/include/ntk_sac/*/*.h "$lib"/*.so | head -1)
-  if [ ! -x "$bin" ] || [ "$newest" -nt "$bin" ]; then
+  if stale "$bin" "${srcs[@]}" "$repo"/include/ntk_sac/*/*.h "$lib"/*.so; then
     echo "== build fuzz_$t"
     while [ "$(jobs -pr | wc -l)" -ge "$jobs" ]; do wait -n; done
     # shellcheck disable=SC2086

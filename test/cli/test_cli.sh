@@ -206,8 +206,8 @@ grep -q "125 transitions of cartpole_swingup (1 episodes, seed 2, action repeat 
   fail "collect --pixels: not PlaNet's action repeat 8 for cartpole: $(cat "$tmp/out")"
 grep -q "126 frames 84x84 on /frame" "$tmp/out" || fail "collect --pixels: frames: $(cat "$tmp/out")"
 info=$(PATH=/usr/bin:$PATH rosbag info "$pbag" 2>&1)
-if echo "$info" | grep -q "/frame .*126 msgs .*ntk_sac/Frame" &&
-  echo "$info" | grep -q "/transition .*125 msgs"; then pass "rosbag info reads the pixel bag"
+if grep -q "/frame .*126 msgs .*ntk_sac/Frame" <<<"$info" &&
+  grep -q "/transition .*125 msgs" <<<"$info"; then pass "rosbag info reads the pixel bag"
 else fail "rosbag info on the pixel bag: $info"; fi
 ppre() { "$bin" pretrain --bag "$pbag" --hidden 16 --probe-n 4 --epochs 1 --batch 64 --json "$@"; }
 expect_status 0 "pretrain a pixel critic" -- ppre --out "$tmp/pixel.safetensors"
