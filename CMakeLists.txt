@@ -245,6 +245,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME fourier_study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_fourier_study.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
   set_tests_properties(fourier_study PROPERTIES TIMEOUT 300)
+  # A two-run pixel (SAC+AE) study, one of them pretrained from frames.
+  add_test(NAME pixel_study COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_pixel_study.sh
+    $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(pixel_study PROPERTIES TIMEOUT 300)
   # The same as a Slurm job array on a one-node cluster of this machine (munge, slurm-wlm).
   add_test(NAME slurm COMMAND bash ${PROJECT_SOURCE_DIR}/test/cli/test_slurm.sh
     $<TARGET_FILE:ntk_sac_cli> ${PROJECT_SOURCE_DIR})
@@ -318,7 +322,7 @@ catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_pixels.py
   scripts/pytorch_sac_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES scripts/ntk_sac_torch.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
+install(FILES scripts/ntk_sac_torch.py scripts/safetensors_raw.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
 install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh
   bench/compare_pytorch_pixels.sh scripts/build.sh
   scripts/experiment.sh scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh

@@ -16,32 +16,16 @@ Needs Debian's python3-torch. Exit status: 0 loaded (and equal), 1 an output dif
 does not fit.
 """
 import argparse
-import json
 import math
-import struct
+import os
 import sys
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-
-def read_safetensors(path):
-    raw = open(path, "rb").read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n])
-    meta = header.pop("__metadata__", {})
-    data = raw[8 + n:]
-    dtypes = {"F32": torch.float32, "F64": torch.float64, "U8": torch.uint8}
-    tensors = {}
-    for name, t in header.items():
-        begin, end = t["data_offsets"]
-        if begin == end:
-            tensors[name] = torch.zeros(t["shape"], dtype=dtypes[t["dtype"]])
-            continue
-        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
-                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
-    return tensors, meta
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))  # also through catkin's relay
+from ntk_sac_torch import read_safetensors  # noqa: E402
 
 
 def conv_out(size, strides):

@@ -1,29 +1,25 @@
 """ntk_sac's files and pytorch_sac's networks in PyTorch, shared by the scripts that check them.
 
-read_safetensors reads a safetensors file (docs/checkpoints.md) with json + torch only;
+read_safetensors reads a safetensors file (docs/checkpoints.md) into torch tensors;
 DoubleQCritic is pytorch_sac's (agent/critic.py: two MLPs on concat(obs, action)), with the
 hidden widths as a list, so that an ntk_sac critic loads into it with strict=True.
 """
-import json
-import struct
-
 import torch
 from torch import nn
+
+import safetensors_raw
 
 
 def read_safetensors(path):
     """The tensors (name -> torch tensor) and the string metadata of a safetensors file."""
-    raw = open(path, "rb").read()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8:8 + n])
-    meta = header.pop("__metadata__", {})
-    data = raw[8 + n:]
-    dtypes = {"F32": torch.float32, "F64": torch.float64}
+    raw, meta = safetensors_raw.read(path)
+    dtypes = {"F32": torch.float32, "F64": torch.float64, "U8": torch.uint8}
     tensors = {}
-    for name, t in header.items():
-        begin, end = t["data_offsets"]
-        tensors[name] = torch.frombuffer(bytearray(data[begin:end]),
-                                         dtype=dtypes[t["dtype"]]).reshape(t["shape"])
+    for name, (dtype, shape, data) in raw.items():
+        if not data:  # an empty tensor (torch.frombuffer refuses an empty buffer)
+            tensors[name] = torch.zeros(shape, dtype=dtypes[dtype])
+        else:
+            tensors[name] = torch.frombuffer(bytearray(data), dtype=dtypes[dtype]).reshape(shape)
     return tensors, meta
 
 

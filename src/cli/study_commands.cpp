@@ -29,6 +29,7 @@
 #include "commands.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/critic.h"
+#include "ntk_sac/sac/pixel_agent.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
@@ -134,18 +135,28 @@ std::vector<std::string> train_args(const study::Run& run, int threads) {
   return args;
 }
 
-// collect, the initial critic, Algorithm 1: each skipped when its output is already there.
+// collect, the initial critic, Algorithm 1: each skipped when its output is already there. A
+// pixel run (pixels: true) collects the camera's frames with the transitions, at the action repeat
+// it trains with, and pretrains its SAC+AE critic, encoder included.
 int pretrain_steps(const study::Run& run, const fs::path& dir, const fs::path& log, int threads) {
   const study::Pretraining& p = run.pretraining;
   const fs::path bag = dir / "experience.bag", start = dir / "critic_start.safetensors",
                  json = dir / "pretrain.json";
   const std::string seed = std::to_string(run.seed);
+  sac::TrainConfig resolved = run.config;
+  sac::resolve_action_repeat(resolved);  // 0: the run's own choice (1 for state runs)
   if (!fs::exists(bag)) {
     // Under another name until complete: an interrupted collect closes a shorter bag.
     const fs::path partial = dir / "experience.partial.bag";
-    const int code = step({self(), "collect", "--task", run.task, "--episodes",
-                           std::to_string(p.episodes), "--seed", seed, "--out", partial.string()},
-                          log);
+    std::vector<std::string> collect{self(),   "collect",    "--task",
+                                     run.task, "--episodes", std::to_string(p.episodes),
+                                     "--seed", seed};
+    collect.insert(collect.end(), {"--action-repeat", std::to_string(resolved.action_repeat),
+                                   "--out", partial.string()});
+    if (run.config.pixels)
+      collect.insert(collect.end(),
+                     {"--pixels", "--image-size", std::to_string(run.config.pixel.image_size)});
+    const int code = step(collect, log);
     if (code != 0) {
       fs::remove(partial);
       return code;
@@ -156,14 +167,21 @@ int pretrain_steps(const study::Run& run, const fs::path& dir, const fs::path& l
   // Pretraining starts from the critic this run's SAC agent would start from: the same agent
   // built here, so every condition of a seed and architecture shares it.
   if (!fs::exists(start)) {
-    sac::TrainConfig resolved = run.config;
-    sac::resolve_action_repeat(resolved);  // 0: the run's own choice (1 for state runs)
-    tasks::TaskOptions options;
-    options.action_repeat = resolved.action_repeat;
-    const auto task = tasks::make_task(run.task, options);
-    const sac::SacAgent agent(task->obs_dim(), task->action_dim(), run.config.sac, run.seed,
-                              task->episode_length());
-    sac::save_critic(start.string(), agent.critic(), {{"task", run.task}});
+    if (run.config.pixels) {
+      const auto task = tasks::make_task(run.task, {});
+      const sac::PixelSacAgent agent(task->action_dim(), resolved.pixel_agent(), run.seed);
+      nn::SafeTensors st;
+      agent.save_critic(st);
+      st.metadata["task"] = run.task;
+      nn::save_safetensors(start.string(), st);
+    } else {
+      tasks::TaskOptions options;
+      options.action_repeat = resolved.action_repeat;
+      const auto task = tasks::make_task(run.task, options);
+      const sac::SacAgent agent(task->obs_dim(), task->action_dim(), run.config.sac, run.seed,
+                                task->episode_length());
+      sac::save_critic(start.string(), agent.critic(), {{"task", run.task}});
+    }
   }
   std::vector<std::string> args{self(),      "pretrain",
                                 "--bag",     bag.string(),

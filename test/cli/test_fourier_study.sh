@@ -9,11 +9,9 @@ set -uo pipefail
 bin=${1:?usage: test_fourier_study.sh path/to/ntk_sac REPOSITORY}
 repo=${2:?usage: test_fourier_study.sh path/to/ntk_sac REPOSITORY}
 study=$repo/test/study/fourier_study.yaml
-tmp=$(mktemp -d /tmp/ntk_sac_fourier_study.XXXXXX)
-trap 'rm -rf "$tmp"' EXIT
-failures=0
-fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
-pass() { echo "ok: $*"; }
+# shellcheck source=checks.sh
+source "$repo/test/cli/checks.sh"
+checks_begin fourier_study
 
 if "$bin" study run "$study" --dir "$tmp/s" --jobs 2 --threads 1 >"$tmp/run.log" 2>&1; then
   pass "study run"; else fail "study run"; cat "$tmp/run.log" >&2; cat "$tmp"/s/*/*/*/log.txt >&2; fi
@@ -24,15 +22,9 @@ grep -q "^critic_features: lff" "$runs/ffn/seed1/train/config.yaml" &&
   grep -q "^fourier_scale: 0.01" "$runs/ffn_pretrained/seed1/train/config.yaml" &&
   pass "config.yaml records the Fourier settings" || fail "config.yaml without the Fourier settings"
 
-if /usr/bin/python3 - "$runs" <<'PY'
-import json, struct, sys
-def read(path):
-    data = open(path, "rb").read()
-    n = struct.unpack("<Q", data[:8])[0]
-    header = json.loads(data[8:8 + n])
-    meta = header.pop("__metadata__", {})
-    body = data[8 + n:]
-    return {k: body[v["data_offsets"][0]:v["data_offsets"][1]] for k, v in header.items()}, meta
+if PYTHONPATH=$repo/scripts /usr/bin/python3 - "$runs" <<'PY'
+import json, sys
+from safetensors_raw import read
 root = sys.argv[1]
 start, start_meta = read(f"{root}/ffn_pretrained/seed1/critic_start.safetensors")
 init, init_meta = read(f"{root}/ffn/seed1/train/critic_init.safetensors")
@@ -70,5 +62,4 @@ expect_refused negative_width 's/fourier_width: 40/fourier_width: -40/' "fourier
 expect_refused no_preset 's/  fourier_scale: 0.01//' "no FFN scale for task 'cartpole_balance'"
 expect_refused bad_kind 's/critic_features: lff/critic_features: fourier/' "expected none, lff or rff"
 
-[ $failures -eq 0 ] && echo "fourier study: all checks passed" || echo "fourier study: $failures failure(s)"
-exit $((failures > 0))
+checks_end

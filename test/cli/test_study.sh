@@ -10,11 +10,9 @@ set -uo pipefail
 bin=${1:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
 repo=${2:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
 study=$repo/test/study/small_study.yaml
-tmp=$(mktemp -d /tmp/ntk_sac_study_test.XXXXXX)
-trap 'rm -rf "$tmp"' EXIT
-failures=0
-fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
-pass() { echo "ok: $*"; }
+# shellcheck source=checks.sh
+source "$repo/test/cli/checks.sh"
+checks_begin study_test
 
 # 1. study run, interrupted once it is training, then resumed.
 "$bin" study run "$study" --dir "$tmp/a" --jobs 2 --progress-seconds 1 >"$tmp/run1.log" 2>&1 &
@@ -121,5 +119,4 @@ status=$?
 if [ $status -eq 1 ] && grep -q "seed1/train/train.csv: the last row ('99999999999999999999,1,2') does not start with a step count" "$tmp/out"; then
   pass "a damaged train.csv is named"; else fail "damaged train.csv: exit $status"; cat "$tmp/out" >&2; fi
 
-if [ $failures -eq 0 ]; then echo "study: all passed"; else echo "study: $failures failed" >&2; fi
-exit $((failures > 0))
+checks_end
