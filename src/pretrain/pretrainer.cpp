@@ -196,17 +196,130 @@ void record_config(const Experience& ex, const PretrainConfig& cfg,
   if (!cfg.init_path.empty()) meta["pretrain.init"] = cfg.init_path;
 }
 
-// One pretraining run in precision T: both heads, epoch by epoch, with the NTK measured on the
-// probe batch after each epoch.
+// What both runs share: the epoch loop with the NTK measured on the probe after each epoch, the
+// checks that stop a diverged run, cancellation, the record of each epoch and its checkpoint.
+// A run supplies one epoch of SGD ascent, the NTK of both heads and the saving of its critic.
+class EpochLoop {
+ public:
+  EpochLoop(const PretrainConfig& cfg, const ProgressCallback& progress,
+            const std::atomic<bool>* cancel)
+      : cfg_(cfg), progress_(progress), cancel_(cancel) {}
+  virtual ~EpochLoop() = default;
+
+  PretrainResult run() {
+    EpochProgress p0;
+    p0.epochs = cfg_.epochs;
+    measure(p0, result_.before, result_.kernel_before);
+    result_.after = result_.before;
+    result_.kernel_after = result_.kernel_before;
+    end_epoch(p0);
+    for (int epoch = 1; epoch <= cfg_.epochs; ++epoch) {
+      EpochProgress prog;
+      prog.epoch = epoch;
+      prog.epochs = cfg_.epochs;
+      if (!train_epoch(epoch, prog)) return finish();
+      prog.steps = result_.steps_per_head;
+      std::array<NtkMetrics, 2> metrics;
+      std::array<nn::MatrixD, 2> kernels;
+      measure(prog, metrics, kernels);
+      for (int h = 0; h < 2; ++h) {
+        const auto& m = metrics[std::size_t(h)];
+        const double growth = m.mean_diagonal / result_.before[std::size_t(h)].mean_diagonal;
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal) &&
+            !(growth > kDivergedGrowth))
+          continue;
+        // Finite parameters whose NTK overflows, or grows so far that the step size has blown
+        // the network up (ReLU units then die and J_SUR's gradient vanishes: nothing would flag
+        // it later): diverged just the same.
+        std::ostringstream why;
+        why << "in epoch " << epoch;
+        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal))
+          why << " (the NTK's mean diagonal on the probe grew " << growth << " times, over "
+              << kDivergedGrowth << ")";
+        else
+          why << " (non-finite NTK on the probe)";
+        return stop(PretrainResult::Status::kDiverged, diverged_message(h, epoch, why.str(), cfg_));
+      }
+      result_.after = metrics;
+      result_.kernel_after = std::move(kernels);
+      end_epoch(prog);
+    }
+    return finish();
+  }
+
+ protected:
+  // One epoch of SGD ascent, progress.heads[h].j its mean objective; false if the run has to
+  // stop (diverged(), cancelled()).
+  virtual bool train_epoch(int epoch, EpochProgress& progress) = 0;
+  // The NTK of both heads on the probe, as saved (float32), so it equals `ntk_sac ntk` on the
+  // file; into p's head statistics.
+  virtual void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
+                       std::array<nn::MatrixD, 2>& kernels) = 0;
+  // Writes the critic, with the number of epochs done in its metadata, to cfg_.out_path.
+  virtual void save(int epochs_done) = 0;
+
+  // A step of head h whose objective, gradient or parameters are not finite (`what`): stops.
+  void diverged(int h, int epoch, std::int64_t step, const char* what) {
+    stop(PretrainResult::Status::kDiverged,
+         diverged_message(h, epoch,
+                          "at epoch " + std::to_string(epoch) + ", step " + std::to_string(step) +
+                              " (non-finite " + what + ")",
+                          cfg_));
+  }
+  // True (and stopped) once the caller's flag is set.
+  bool cancelled(int epoch) {
+    if (!cancel_ || !cancel_->load()) return false;
+    stop(PretrainResult::Status::kCancelled,
+         "cancelled during epoch " + std::to_string(epoch) +
+             (cfg_.out_path.empty()
+                  ? std::string()
+                  : "; " + cfg_.out_path + " keeps epoch " + std::to_string(epoch - 1)));
+    return true;
+  }
+
+  const PretrainConfig& cfg_;
+  PretrainResult result_;
+
+ private:
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // Records, saves and reports a finished epoch (0: the initial critic).
+  void end_epoch(EpochProgress& p) {
+    p.seconds = elapsed();
+    result_.history.push_back(p);
+    if (!cfg_.out_path.empty()) {
+      save(p.epoch);
+      result_.checkpoint = cfg_.out_path;
+    }
+    if (progress_) progress_(p);
+  }
+
+  PretrainResult stop(PretrainResult::Status status, std::string message) {
+    result_.status = status;
+    result_.message = std::move(message);
+    return finish();
+  }
+
+  PretrainResult finish() {
+    result_.seconds = elapsed();
+    result_.config = cfg_;
+    return result_;
+  }
+
+  const Clock::time_point start_ = Clock::now();
+  const ProgressCallback& progress_;
+  const std::atomic<bool>* cancel_;
+};
+
+// Algorithm 1 on a state critic in precision T: both heads, each on its own minibatch order and
+// U draws, epoch by epoch.
 template <typename T>
-class Run {
+class Run final : public EpochLoop {
  public:
   Run(const Experience& ex, const PretrainConfig& cfg, const DoubleCritic<double>& init,
       const ProgressCallback& progress, const std::atomic<bool>* cancel)
-      : ex_(ex),
-        cfg_(cfg),
-        progress_(progress),
-        cancel_(cancel),
+      : EpochLoop(cfg, progress, cancel),
+        ex_(ex),
         probe_(
             gather_rows<double>(ex.state_action, probe_indices(ex, cfg.probe_n, cfg.probe_seed))),
         // Per head: own minibatch order, own U draws (the paper pretrains them independently).
@@ -237,55 +350,15 @@ class Run {
     result_.probe = describe_probe(ex, cfg.probe_n, cfg.probe_seed);
   }
 
-  PretrainResult run() {
-    EpochProgress p0;
-    p0.epochs = cfg_.epochs;
-    measure(p0, result_.before, result_.kernel_before);
-    result_.after = result_.before;
-    result_.kernel_after = result_.kernel_before;
-    end_epoch(p0);
-    for (int epoch = 1; epoch <= cfg_.epochs; ++epoch) {
-      EpochProgress prog;
-      prog.epoch = epoch;
-      prog.epochs = cfg_.epochs;
-      for (int h = 0; h < 2; ++h) {
-        if (!train_head(h, epoch, prog.heads[std::size_t(h)])) return finish();
-      }
-      prog.steps = result_.steps_per_head;
-      std::array<NtkMetrics, 2> metrics;
-      std::array<nn::MatrixD, 2> kernels;
-      measure(prog, metrics, kernels);
-      for (int h = 0; h < 2; ++h) {
-        const auto& m = metrics[std::size_t(h)];
-        const double growth = m.mean_diagonal / result_.before[std::size_t(h)].mean_diagonal;
-        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal) &&
-            !(growth > kDivergedGrowth))
-          continue;
-        // Finite parameters whose NTK overflows, or grows so far that the step size has blown
-        // the network up (ReLU units then die and J_SUR's gradient vanishes: nothing would flag
-        // it later): diverged just the same.
-        std::ostringstream why;
-        why << "in epoch " << epoch;
-        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal))
-          why << " (the NTK's mean diagonal on the probe grew " << growth << " times, over "
-              << kDivergedGrowth << ")";
-        else
-          why << " (non-finite NTK on the probe)";
-        return stop(PretrainResult::Status::kDiverged, diverged_message(h, epoch, why.str(), cfg_));
-      }
-      result_.after = metrics;
-      result_.kernel_after = std::move(kernels);
-      end_epoch(prog);
-    }
-    return finish();
+ private:
+  bool train_epoch(int epoch, EpochProgress& progress) override {
+    for (int h = 0; h < 2; ++h)
+      if (!train_head(h, epoch, progress.heads[std::size_t(h)])) return false;
+    return true;
   }
 
- private:
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
-
-  // The NTK of both heads on the probe batch, into p's head statistics.
   void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
-               std::array<nn::MatrixD, 2>& kernels) const {
+               std::array<nn::MatrixD, 2>& kernels) override {
     for (std::size_t h = 0; h < 2; ++h) {
       kernels[h] = saved_head_kernel(critic_.spec, critic_.q[h], probe_);
       full[h] = ntk_metrics(kernels[h]);
@@ -294,19 +367,12 @@ class Run {
     }
   }
 
-  // Records, saves and reports a finished epoch (0: the initial critic).
-  void end_epoch(EpochProgress& p) {
-    p.seconds = elapsed();
-    result_.history.push_back(p);
-    if (!cfg_.out_path.empty()) {
-      critic_.metadata["pretrain.epochs_done"] = std::to_string(p.epoch);
-      save_critic(cfg_.out_path, critic_);
-      result_.checkpoint = cfg_.out_path;
-    }
-    if (progress_) progress_(p);
+  void save(int epochs_done) override {
+    critic_.metadata["pretrain.epochs_done"] = std::to_string(epochs_done);
+    save_critic(cfg_.out_path, critic_);
   }
 
-  // One epoch of SGD ascent on head h; false if the run has to stop (divergence, cancel).
+  // One epoch of SGD ascent on head h.
   bool train_head(int h, int epoch, HeadStats& stats) {
     auto& net = critic_.q[std::size_t(h)];
     std::iota(order_.begin(), order_.end(), 0);
@@ -324,24 +390,13 @@ class Run {
                          : !next_.allFinite() ? "parameters"
                                               : nullptr;
       if (what) {
-        stop(PretrainResult::Status::kDiverged,
-             diverged_message(h, epoch,
-                              "at epoch " + std::to_string(epoch) + ", step " +
-                                  std::to_string(steps + 1) + " (non-finite " + what + ")",
-                              cfg_));
+        diverged(h, epoch, steps + 1, what);
         return false;
       }
       net.parameters() = next_;
       j_sum += j;
-      ++total_steps_;
-      if (cancel_ && cancel_->load()) {
-        stop(PretrainResult::Status::kCancelled,
-             "cancelled during epoch " + std::to_string(epoch) +
-                 (cfg_.out_path.empty()
-                      ? std::string()
-                      : "; " + cfg_.out_path + " keeps epoch " + std::to_string(epoch - 1)));
-        return false;
-      }
+      ++result_.steps;
+      if (cancelled(epoch)) return false;
     }
     stats.j = steps ? j_sum / double(steps) : 0;
     if (h == 1) result_.steps_per_head += steps;
@@ -383,24 +438,7 @@ class Run {
     return j / cfg_.num_u;
   }
 
-  PretrainResult stop(PretrainResult::Status status, std::string message) {
-    result_.status = status;
-    result_.message = std::move(message);
-    return finish();
-  }
-
-  PretrainResult finish() {
-    result_.seconds = elapsed();
-    result_.steps = total_steps_;
-    result_.config = cfg_;
-    return result_;
-  }
-
-  const Clock::time_point start_ = Clock::now();
   const Experience& ex_;
-  const PretrainConfig& cfg_;
-  const ProgressCallback& progress_;
-  const std::atomic<bool>* cancel_;
   const nn::MatrixD probe_;
   DoubleCritic<T> critic_;
   std::array<std::mt19937_64, 2> order_rng_;
@@ -410,8 +448,6 @@ class Run {
   std::vector<std::int64_t> order_;
   nn::Vector<T> u_, grad_, step_, next_;
   nn::Matrix<T> x2_;
-  std::int64_t total_steps_ = 0;
-  PretrainResult result_;
 };
 
 }  // namespace
@@ -472,14 +508,12 @@ namespace {
 
 // Algorithm 1 on a pixel critic in precision T: one step of both heads per minibatch.
 template <typename T>
-class PixelRun {
+class PixelRun final : public EpochLoop {
  public:
   PixelRun(const PixelExperience& ex, const PretrainConfig& cfg, const PixelCritic<float>& init,
            const ProgressCallback& progress, const std::atomic<bool>* cancel)
-      : ex_(ex),
-        cfg_(cfg),
-        progress_(progress),
-        cancel_(cancel),
+      : EpochLoop(cfg, progress, cancel),
+        ex_(ex),
         critic_(init.spec()),
         objective_(init.spec()),
         probe_rows_(probe_indices(ex.states, cfg.probe_n, cfg.probe_seed)),
@@ -500,41 +534,7 @@ class PixelRun {
     result_.probe = describe_probe(ex.states, cfg.probe_n, cfg.probe_seed);
   }
 
-  PretrainResult run() {
-    EpochProgress p0;
-    p0.epochs = cfg_.epochs;
-    measure(p0, result_.before, result_.kernel_before);
-    result_.after = result_.before;
-    result_.kernel_after = result_.kernel_before;
-    end_epoch(p0);
-    for (int epoch = 1; epoch <= cfg_.epochs; ++epoch) {
-      EpochProgress prog;
-      prog.epoch = epoch;
-      prog.epochs = cfg_.epochs;
-      if (!train_epoch(epoch, prog)) return finish();
-      prog.steps = result_.steps_per_head;
-      std::array<NtkMetrics, 2> metrics;
-      std::array<nn::MatrixD, 2> kernels;
-      measure(prog, metrics, kernels);
-      for (int h = 0; h < 2; ++h) {
-        const auto& m = metrics[std::size_t(h)];
-        if (std::isfinite(m.mean_diagonal) && std::isfinite(m.mean_abs_off_diagonal)) continue;
-        return stop(
-            PretrainResult::Status::kDiverged,
-            diverged_message(h, epoch,
-                             "in epoch " + std::to_string(epoch) + " (non-finite NTK on the probe)",
-                             cfg_));
-      }
-      result_.after = metrics;
-      result_.kernel_after = std::move(kernels);
-      end_epoch(prog);
-    }
-    return finish();
-  }
-
  private:
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
-
   // Rows `first` (and, if given, `second`: the batch [x; x']) as frame stacks and actions.
   void gather(const std::vector<std::int64_t>& first, const std::vector<std::int64_t>& second,
               nn::Matrix<T>& obs, nn::Matrix<T>& action) const {
@@ -551,9 +551,8 @@ class PixelRun {
       }
   }
 
-  // As saved (float32), so it equals `ntk_sac ntk` on the file.
   void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
-               std::array<nn::MatrixD, 2>& kernels) {
+               std::array<nn::MatrixD, 2>& kernels) override {
     PixelCritic<float> saved(critic_.spec());
     saved.parameters() = critic_.parameters().template cast<float>();
     const nn::MatrixF obs = probe_obs_.template cast<float>();
@@ -566,18 +565,13 @@ class PixelRun {
     }
   }
 
-  void end_epoch(EpochProgress& p) {
-    p.seconds = elapsed();
-    result_.history.push_back(p);
-    if (!cfg_.out_path.empty()) {
-      critic_.metadata["pretrain.epochs_done"] = std::to_string(p.epoch);
-      save_pixel_critic(cfg_.out_path, critic_);
-      result_.checkpoint = cfg_.out_path;
-    }
-    if (progress_) progress_(p);
+  void save(int epochs_done) override {
+    critic_.metadata["pretrain.epochs_done"] = std::to_string(epochs_done);
+    save_pixel_critic(cfg_.out_path, critic_);
   }
 
-  bool train_epoch(int epoch, EpochProgress& prog) {
+  // One step of both heads per minibatch (they share the encoder).
+  bool train_epoch(int epoch, EpochProgress& prog) override {
     std::iota(order_.begin(), order_.end(), 0);
     std::shuffle(order_.begin(), order_.end(), order_rng_);
     const std::int64_t npairs = ex_.states.num_pairs();
@@ -610,48 +604,21 @@ class PixelRun {
                          : !next_.allFinite() ? "parameters"
                                               : nullptr;
       if (what) {
-        stop(PretrainResult::Status::kDiverged,
-             diverged_message(std::max(bad, 0), epoch,
-                              "at epoch " + std::to_string(epoch) + ", step " +
-                                  std::to_string(steps + 1) + " (non-finite " + what + ")",
-                              cfg_));
+        diverged(std::max(bad, 0), epoch, steps + 1, what);
         return false;
       }
       critic_.parameters() = next_;
       j_sum[0] += j[0];
       j_sum[1] += j[1];
       ++result_.steps;
-      if (cancel_ && cancel_->load()) {
-        stop(PretrainResult::Status::kCancelled,
-             "cancelled during epoch " + std::to_string(epoch) +
-                 (cfg_.out_path.empty()
-                      ? std::string()
-                      : "; " + cfg_.out_path + " keeps epoch " + std::to_string(epoch - 1)));
-        return false;
-      }
+      if (cancelled(epoch)) return false;
     }
     for (std::size_t h = 0; h < 2; ++h) prog.heads[h].j = steps ? j_sum[h] / double(steps) : 0;
     result_.steps_per_head += steps;
     return true;
   }
 
-  PretrainResult stop(PretrainResult::Status status, std::string message) {
-    result_.status = status;
-    result_.message = std::move(message);
-    return finish();
-  }
-
-  PretrainResult finish() {
-    result_.seconds = elapsed();
-    result_.config = cfg_;
-    return result_;
-  }
-
-  const Clock::time_point start_ = Clock::now();
   const PixelExperience& ex_;
-  const PretrainConfig& cfg_;
-  const ProgressCallback& progress_;
-  const std::atomic<bool>* cancel_;
   PixelCritic<T> critic_;
   PixelSurrogateObjective<T> objective_;
   const std::vector<std::int64_t> probe_rows_;
@@ -661,7 +628,6 @@ class PixelRun {
   std::vector<std::int64_t> order_, rows_, next_rows_;
   nn::Vector<T> u_, grad_, step_, next_;
   nn::Matrix<T> obs2_, action2_;
-  PretrainResult result_;
 };
 
 }  // namespace

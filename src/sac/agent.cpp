@@ -236,19 +236,7 @@ void SacAgent::compute_actor_gradients(const Batch& batch, const nn::MatrixF& ep
   // and only for dQ/da: no weight gradients of the critic here.
   const auto q1a = q1->array(), q2a = q2->array();
   stats.actor_loss = double((alpha * dist_.log_prob.array() - q1a.min(q2a)).sum()) / double(b);
-  rows1_.clear();
-  rows2_.clear();
-  for (Eigen::Index i = 0; i < q1a.rows(); ++i) {
-    const float weight = q1a(i) == q2a(i) ? -0.5f / b : -1.f / b;
-    if (q1a(i) <= q2a(i)) {
-      dq1_(Eigen::Index(rows1_.size()), 0) = weight;
-      rows1_.push_back(i);
-    }
-    if (q2a(i) <= q1a(i)) {
-      dq2_(Eigen::Index(rows2_.size()), 0) = weight;
-      rows2_.push_back(i);
-    }
-  }
+  split_min_gradient(*q1, *q2, -1.f / b, rows1_, dq1_, rows2_, dq2_);
   // One matrix per head: a tied sample gets a share from each, possibly at the same time.
   auto head = [&](nn::Network<float>& q, const nn::RowIndices& rows, const nn::MatrixF& dq,
                   nn::MatrixF& grad_action) {

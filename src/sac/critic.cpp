@@ -70,6 +70,24 @@ std::map<std::string, std::string> critic_metadata(const CriticSpec& spec) {
   return m;
 }
 
+void split_min_gradient(const nn::MatrixF& q1, const nn::MatrixF& q2, float weight,
+                        nn::RowIndices& rows1, nn::MatrixF& dq1, nn::RowIndices& rows2,
+                        nn::MatrixF& dq2) {
+  rows1.clear();
+  rows2.clear();
+  for (Eigen::Index i = 0; i < q1.rows(); ++i) {
+    const float w = q1(i, 0) == q2(i, 0) ? weight / 2 : weight;
+    if (q1(i, 0) <= q2(i, 0)) {
+      dq1(Eigen::Index(rows1.size()), 0) = w;
+      rows1.push_back(i);
+    }
+    if (q2(i, 0) <= q1(i, 0)) {
+      dq2(Eigen::Index(rows2.size()), 0) = w;
+      rows2.push_back(i);
+    }
+  }
+}
+
 namespace {
 std::string shape_text(const std::vector<std::int64_t>& shape) {
   std::string s = "[";

@@ -351,23 +351,12 @@ void PixelSacAgent::compute_actor_gradients(const Batch& batch, const nn::Matrix
                float(config_.log_std_max));
   sa_.leftCols(f) = critic_head_.forward(conv);
   sa_.rightCols(a) = dist_.action;
-  const auto q1a = q1_.forward(sa_).array();
-  const auto q2a = q2_.forward(sa_).array();
-  stats.actor_loss = double((alpha * dist_.log_prob.array() - q1a.min(q2a)).sum()) / double(b);
+  const nn::MatrixF& q1 = q1_.forward(sa_);
+  const nn::MatrixF& q2 = q2_.forward(sa_);
+  stats.actor_loss =
+      double((alpha * dist_.log_prob.array() - q1.array().min(q2.array())).sum()) / double(b);
   // torch.min's gradient goes to the smaller head (half each on a tie): dQ/da through it only.
-  rows1_.clear();
-  rows2_.clear();
-  for (Eigen::Index i = 0; i < q1a.rows(); ++i) {
-    const float weight = q1a(i) == q2a(i) ? -0.5f / b : -1.f / b;
-    if (q1a(i) <= q2a(i)) {
-      dq1_(Eigen::Index(rows1_.size()), 0) = weight;
-      rows1_.push_back(i);
-    }
-    if (q2a(i) <= q1a(i)) {
-      dq2_(Eigen::Index(rows2_.size()), 0) = weight;
-      rows2_.push_back(i);
-    }
-  }
+  split_min_gradient(q1, q2, -1.f / b, rows1_, dq1_, rows2_, dq2_);
   grad_action_.setZero();
   grad_action2_.setZero();
   grad_action_(nn::rows_of(rows1_), Eigen::all) =

@@ -210,7 +210,12 @@ if grep -q "/frame .*126 msgs .*ntk_sac/Frame" <<<"$info" &&
   grep -q "/transition .*125 msgs" <<<"$info"; then pass "rosbag info reads the pixel bag"
 else fail "rosbag info on the pixel bag: $info"; fi
 ppre() { "$bin" pretrain --bag "$pbag" --hidden 16 --probe-n 4 --epochs 1 --batch 64 --json "$@"; }
-expect_status 0 "pretrain a pixel critic" -- ppre --out "$tmp/pixel.safetensors"
+# The preset's lr (Table A.1, 1e-6) blows a pixel critic's kernel up in one epoch: refused as
+# diverged; 1e-10 is stable (docs/results/pixels.md).
+expect_status 1 "pretrain a pixel critic at the preset's lr" -- ppre --out "$tmp/pixel_preset.safetensors"
+grep -q "Q. diverged in epoch 1 (the NTK's mean diagonal on the probe grew" "$tmp/err" ||
+  fail "pixel critic at lr 1e-6: not diverged: $(cat "$tmp/err")"
+expect_status 0 "pretrain a pixel critic" -- ppre --lr 1e-10 --out "$tmp/pixel.safetensors"
 json_check "$tmp/out" "j['status'] == 'done' and j['config']['mu'] == 1e-4 and j['config']['a'] == 1 and j['config']['b'] == 1 and j['steps'] == 2 and j['pairs'] == 124" \
   "pretrain on a pixel bag: mu 1e-4, a = b = 1, both heads stepping together"
 expect_status 0 "ntk of the pixel critic" -- "$bin" ntk --critic "$tmp/pixel.safetensors" --bag "$pbag" --n 4 --json

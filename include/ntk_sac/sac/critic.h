@@ -78,6 +78,14 @@ class DoubleQCritic {
   std::unique_ptr<nn::ParameterGroup<float>> group_;
 };
 
+/// The gradient of weight * sum_i min(Q1_i, Q2_i) as torch.min gives it: each sample goes to the
+/// head whose value is the smaller, half to each on a tie. The rows of head k go, in order, into
+/// rows_k and their weights into the first rows of dq_k (sized for every sample beforehand);
+/// nothing is allocated when rows_k have the capacity.
+void split_min_gradient(const nn::MatrixF& q1, const nn::MatrixF& q2, float weight,
+                        nn::RowIndices& rows1, nn::MatrixF& dq1, nn::RowIndices& rows2,
+                        nn::MatrixF& dq2);
+
 /// The metadata keys of a critic file for `spec` (plus "format").
 std::map<std::string, std::string> critic_metadata(const CriticSpec& spec);
 /// Architecture stored in a critic file's metadata; CheckpointError naming the file if missing or
