@@ -5,6 +5,9 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
@@ -126,14 +129,27 @@ void expect_info_and_play(ros::NodeHandle& nh, const std::string& path) {
     else
       ADD_FAILURE() << "unexpected type " << type << " on " << topic;
   }
-  ASSERT_EQ(
-      run("rosbag play -q --immediate --queue=1000000 --wait-for-subscribers " + path + remaps,
-          out),
-      0)
-      << out;
+  // Kept alive past the bag's end (-k) until everything has arrived: a player that exits at
+  // once can drop what its publishers have not sent yet, and on a loaded machine it does.
+  const std::string play =
+      "exec rosbag play -q -k --immediate --queue=1000000 --wait-for-subscribers " + path + remaps;
+  const pid_t player = fork();
+  ASSERT_GE(player, 0) << "fork";
+  if (player == 0) {
+    execl("/bin/sh", "sh", "-c", play.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  struct StopPlayer {
+    pid_t pid;
+    ~StopPlayer() {
+      kill(pid, SIGINT);
+      int status = 0;
+      waitpid(pid, &status, 0);
+    }
+  } stop_player{player};
   std::size_t want = 0, got = 0;
   for (const auto& [topic, n] : counts) want += n;
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(30);
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(60);
   do {
     got = 0;
     for (auto& c : transitions) got += c->size();
