@@ -17,8 +17,8 @@ auto_reset: true           # start the next episode of the sequence at once; fal
                            # call (agent_node starts every episode itself: train.launch sets false)
 shutdown_when_done: true   # after max_episodes, shut the node down (1 s later, so bags get the last messages)
 wait_for_subscribers: 0    # do not start before `transition` has this many subscribers (1 for rosbag record)
-resend_period: 1.0         # wall seconds without a valid action before the current observation is resent,
-                           # in [0.001, 3600]
+resend_period: 1.0         # wall seconds without a valid action before the current observation is resent
+                           # (with its camera frame, if subscribed), in [0.001, 3600]
 max_rate: 0                # lockstep: at most this many steps per wall second, in [0.001, 1e6]; 0: as fast
                            # as the agent.
                            # rosbag record subscribes with a fixed queue of 100 messages and drops what it

@@ -324,6 +324,7 @@ void SimNode::on_resend(const ros::WallTimerEvent&) {
       (ros::WallTime::now() - last_activity_).toSec() >= params_.resend_period &&
       observation_pub_.getNumSubscribers() > 0) {
     last_activity_ = ros::WallTime::now();
+    publish_image();  // a pixel agent answers only once it also has the observation's frame
     publish_observation();
   }
 }

@@ -314,6 +314,25 @@ TEST(SimNodeModes, MaxRateCapsLockstepSteps) {
   EXPECT_LT(rate, 60.0) << rate;
 }
 
+TEST(SimNodeModes, LockstepResendsTheFrameWithTheObservation) {
+  // No action comes: every resend_period the simulator sends the observation again, and its
+  // camera frame with it (stamped alike), so a pixel agent that lost either can still answer.
+  OwnSimulator sim("/resend", {"_resend_period:=0.2"});
+  ros::NodeHandle nh("/resend");
+  Collector<ntk_sac::Observation> obs(nh, "observation", 1000);
+  Collector<sensor_msgs::Image> image(nh, "camera/image_raw", 1000);
+  ASSERT_TRUE(obs.wait_any(20.0));
+  ASSERT_TRUE(image.wait_any(20.0)) << "no image (EGL rendering unavailable?)";
+  const std::size_t frames = image.size();
+  ros::WallDuration(1.5).sleep();
+  ASSERT_GE(image.size(), frames + 3) << "frames resent in 1.5 s at a resend_period of 0.2 s";
+  const sensor_msgs::Image last = image.at(image.size() - 1);
+  const ntk_sac::Observation o = obs.at(obs.size() - 1);
+  EXPECT_EQ(o.step, 0u) << "no action was sent: still the first step";
+  EXPECT_EQ(last.header.stamp, o.header.stamp) << "the resent frame is the observation's";
+  EXPECT_EQ(last.data, image.at(0).data) << "the same state renders the same frame";
+}
+
 // Values a ROS duration or a frame buffer cannot hold are refused at start, named.
 TEST(SimNodeParameters, OutOfRangeOnesAreNamed) {
   using ntk_sac::test::expect_node_refuses;
