@@ -699,6 +699,29 @@ const std::string& frame_type() {
   return t;
 }
 
+// Whether every length field of a serialized ntk_sac/Frame (Header, task, episode, step,
+// sensor_msgs/Image) stays inside the message. ROS's deserializer resizes a vector to its length
+// field before it checks the bytes are there, so a damaged one would allocate up to 4 GiB.
+bool frame_lengths_fit(const std::vector<std::uint8_t>& b) {
+  std::size_t at = 0;
+  const auto skip = [&](std::size_t n) {
+    if (n > b.size() - at) return false;
+    at += n;
+    return true;
+  };
+  const auto skip_array = [&] {  // uint32 length, then that many bytes
+    std::uint32_t n = 0;
+    if (!(b.size() - at >= 4)) return false;
+    std::memcpy(&n, b.data() + at, 4);
+    at += 4;
+    return skip(n);
+  };
+  const auto header = [&] { return skip(4 + 8) && skip_array(); };  // seq, stamp, frame_id
+  return header() && skip_array() && skip(4 + 4) &&                 // task, episode, step
+         header() && skip(4 + 4) && skip_array() && skip(1 + 4) &&  // height, width, encoding,
+         skip_array();                                              // is_bigendian, step, data
+}
+
 // The frames of one bag (already read for its transitions, so a bag v2.0), each checked.
 void read_frames(const std::string& path, std::uint32_t source, const std::string& topic,
                  const std::string& task, int image_size, std::vector<pretrain::Frame>& out) {
@@ -728,8 +751,16 @@ void read_frames(const std::string& path, std::uint32_t source, const std::strin
       throw BagError(path + ": topic " + c->topic + " carries " + c->datatype + ", expected " +
                      frame_type());
   std::int64_t index = 0;
+  std::vector<std::uint8_t> raw;
   for (const rosbag::MessageInstance& mi : view) {
     ntk_sac::Frame::ConstPtr m;
+    raw.resize(mi.size());
+    ros::serialization::OStream raw_stream(raw.data(), std::uint32_t(raw.size()));
+    mi.write(raw_stream);
+    if (!frame_lengths_fit(raw))
+      throw BagError(path + ": frame message " + std::to_string(index) +
+                     " is damaged (a length beyond the message's " + std::to_string(raw.size()) +
+                     " bytes)");
     try {
       m = mi.instantiate<ntk_sac::Frame>();
     } catch (const std::exception& e) {
