@@ -746,14 +746,20 @@ void read_frames(const std::string& path, std::uint32_t source, const std::strin
                    (topic.empty() ? "on any topic" : "on topic " + topic) +
                    ", not a pixel bag (`ntk_sac collect --pixels` writes one; topics: " +
                    topics_of(bag) + ")");
-  for (const auto* c : view.getConnections())
+  const std::string md5 = ros::message_traits::MD5Sum<ntk_sac::Frame>::value();
+  for (const auto* c : view.getConnections()) {
     if (c->datatype != frame_type())
       throw BagError(path + ": topic " + c->topic + " carries " + c->datatype + ", expected " +
                      frame_type());
+    if (c->md5sum != md5)
+      throw BagError(path + ": topic " + c->topic + " carries another definition of " +
+                     frame_type() + " (md5sum " + c->md5sum + ", this build's is " + md5 + ")");
+  }
   std::int64_t index = 0;
   std::vector<std::uint8_t> raw;
+  ntk_sac::Frame frame;
   for (const rosbag::MessageInstance& mi : view) {
-    ntk_sac::Frame::ConstPtr m;
+    // The serialized bytes are read once, checked, then deserialized from that buffer.
     raw.resize(mi.size());
     ros::serialization::OStream raw_stream(raw.data(), std::uint32_t(raw.size()));
     mi.write(raw_stream);
@@ -762,21 +768,20 @@ void read_frames(const std::string& path, std::uint32_t source, const std::strin
                      " is damaged (a length beyond the message's " + std::to_string(raw.size()) +
                      " bytes)");
     try {
-      m = mi.instantiate<ntk_sac::Frame>();
+      ros::serialization::IStream in(raw.data(), std::uint32_t(raw.size()));
+      ros::serialization::deserialize(in, frame);
     } catch (const std::exception& e) {
       throw BagError(path + ": frame message " + std::to_string(index) + " is damaged (" +
                      e.what() + ")");
     }
-    if (!m)
-      throw BagError(path + ": frame message " + std::to_string(index) + " is not a " +
-                     frame_type());
     const auto fail = [&](const std::string& what) {
       throw BagError(path + ": frame message " + std::to_string(index) + " (episode " +
-                     std::to_string(m->episode) + ", step " + std::to_string(m->step) + ") " +
+                     std::to_string(frame.episode) + ", step " + std::to_string(frame.step) + ") " +
                      what);
     };
-    const auto& im = m->image;
-    if (m->task != task) fail("is of task '" + m->task + "', the transitions of '" + task + "'");
+    const auto& im = frame.image;
+    if (frame.task != task)
+      fail("is of task '" + frame.task + "', the transitions of '" + task + "'");
     if (im.encoding != "rgb8") fail("has encoding '" + im.encoding + "', expected rgb8");
     if (int(im.width) != image_size || int(im.height) != image_size)
       fail("is " + std::to_string(im.width) + "x" + std::to_string(im.height) + ", expected " +
@@ -785,7 +790,7 @@ void read_frames(const std::string& path, std::uint32_t source, const std::strin
       fail("has a row step of " + std::to_string(im.step) + " and " +
            std::to_string(im.data.size()) + " bytes, expected " + std::to_string(im.width * 3) +
            " and " + std::to_string(std::size_t(im.width) * 3 * im.height));
-    out.push_back(from_message(*m, source));
+    out.push_back(from_message(frame, source));
     ++index;
   }
 }

@@ -251,12 +251,21 @@ class EpochLoop {
   // One epoch of SGD ascent, progress.heads[h].j its mean objective; false if the run has to
   // stop (diverged(), cancelled()).
   virtual bool train_epoch(int epoch, EpochProgress& progress) = 0;
-  // The NTK of both heads on the probe, as saved (float32), so it equals `ntk_sac ntk` on the
-  // file; into p's head statistics.
-  virtual void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
-                       std::array<nn::MatrixD, 2>& kernels) = 0;
+  // The NTK of head h on the probe, as saved (float32), so it equals `ntk_sac ntk` on the file.
+  virtual nn::MatrixD head_kernel(int h) = 0;
   // Writes the critic, with the number of epochs done in its metadata, to cfg_.out_path.
   virtual void save(int epochs_done) = 0;
+
+  // Both heads' kernels and metrics, the latter also into p's head statistics.
+  void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
+               std::array<nn::MatrixD, 2>& kernels) {
+    for (std::size_t h = 0; h < 2; ++h) {
+      kernels[h] = head_kernel(int(h));
+      full[h] = ntk_metrics(kernels[h]);
+      p.heads[h].mean_diagonal = full[h].mean_diagonal;
+      p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
+    }
+  }
 
   // A step of head h whose objective, gradient or parameters are not finite (`what`): stops.
   void diverged(int h, int epoch, std::int64_t step, const char* what) {
@@ -357,14 +366,8 @@ class Run final : public EpochLoop {
     return true;
   }
 
-  void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
-               std::array<nn::MatrixD, 2>& kernels) override {
-    for (std::size_t h = 0; h < 2; ++h) {
-      kernels[h] = saved_head_kernel(critic_.spec, critic_.q[h], probe_);
-      full[h] = ntk_metrics(kernels[h]);
-      p.heads[h].mean_diagonal = full[h].mean_diagonal;
-      p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
-    }
+  nn::MatrixD head_kernel(int h) override {
+    return saved_head_kernel(critic_.spec, critic_.q[std::size_t(h)], probe_);
   }
 
   void save(int epochs_done) override {
@@ -551,18 +554,12 @@ class PixelRun final : public EpochLoop {
       }
   }
 
-  void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
-               std::array<nn::MatrixD, 2>& kernels) override {
+  nn::MatrixD head_kernel(int h) override {
     PixelCritic<float> saved(critic_.spec());
     saved.parameters() = critic_.parameters().template cast<float>();
     const nn::MatrixF obs = probe_obs_.template cast<float>();
     const nn::MatrixF action = probe_action_.template cast<float>();
-    for (std::size_t h = 0; h < 2; ++h) {
-      kernels[h] = pixel_ntk(saved, int(h), obs, action);
-      full[h] = ntk_metrics(kernels[h]);
-      p.heads[h].mean_diagonal = full[h].mean_diagonal;
-      p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
-    }
+    return pixel_ntk(saved, h, obs, action);
   }
 
   void save(int epochs_done) override {

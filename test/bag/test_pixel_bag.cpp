@@ -4,7 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
+#include "ntk_sac/Frame.h"
 #include "ntk_sac/bag/transition_bag.h"
 
 namespace ntk_sac::bag {
@@ -160,6 +162,25 @@ TEST_F(PixelBagTest, WrongFrameSizeNamesBagAndMessage) {
   write_pixel_bag(path("ok.bag"), 1, 3);
   EXPECT_CONTAINS(error_of([&] { read_pixel_experience({path("ok.bag")}, {}, 3, 8); }),
                   "is 6x6, expected 8x8");
+}
+
+TEST_F(PixelBagTest, FramesOfAnotherMessageDefinitionAreRefused) {
+  // The bag's frame connections say another ntk_sac/Frame (an older build's): same name, another
+  // md5sum. Its bytes must not be read as this build's layout.
+  write_pixel_bag(path("ok.bag"), 1, 3);
+  std::stringstream bytes;
+  bytes << std::ifstream(path("ok.bag"), std::ios::binary).rdbuf();
+  std::string file = bytes.str();
+  const std::string md5 = ros::message_traits::MD5Sum<ntk_sac::Frame>::value();
+  int replaced = 0;
+  for (auto at = file.find(md5); at != std::string::npos; at = file.find(md5, at), ++replaced)
+    file.replace(at, md5.size(), std::string(md5.size(), '0'));
+  ASSERT_GT(replaced, 0);
+  std::ofstream(path("other.bag"), std::ios::binary) << file;
+  const auto err = error_of([&] { read_pixel_experience({path("other.bag")}, {}, 3, kSize); });
+  EXPECT_CONTAINS(err, path("other.bag") + ": topic ");
+  EXPECT_CONTAINS(err, "carries another definition of ntk_sac/Frame (md5sum " +
+                           std::string(32, '0') + ", this build's is " + md5 + ")");
 }
 
 TEST_F(PixelBagTest, MissingFrameNamesTheTransition) {
