@@ -4,7 +4,7 @@
 # into a second directory gives byte-identical curves (so resume and the external engine both
 # make the same runs); paired runs start from one critic; `study report` writes tables that
 # parse and plots that are not blank; bad study files and a foreign directory are refused; a
-# damaged train.csv is named.
+# damaged train.csv is named; the study's archive redraws its report and resumes with nothing to run.
 # Usage: test/cli/test_study.sh path/to/ntk_sac REPOSITORY
 set -uo pipefail
 bin=${1:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
@@ -97,6 +97,21 @@ for name in ("cartpole_balance.png", "curves_grid.png", "cartpole_balance_ntk.pn
 assert "| pretrained | 2 |" in open(f"{out}/summary.md").read()
 PY
 then pass "report tables parse, plots not blank"; else fail "report contents"; fi
+
+# 4b. The archive of the study (scripts/archive_study.sh: no checkpoints or bags) redraws the
+# same tables, and a study run on a copy of it finds every run finished.
+if "$repo/scripts/archive_study.sh" "$tmp/a" "$tmp/archive" >"$tmp/archive.log" 2>&1 &&
+  [ -z "$(find "$tmp/archive" -name '*.bag' -o -name 'checkpoint*' -o -name 'critic*')" ] &&
+  "$bin" study report "$tmp/archive" >"$tmp/report2.log" 2>&1 &&
+  cmp -s "$tmp/a/report/summary.csv" "$tmp/archive/report/summary.csv"; then
+  pass "the archived study redraws the same summary.csv"; else
+  fail "archive_study.sh / report of the archive"; cat "$tmp/archive.log" "$tmp/report2.log" >&2; fi
+cp -r "$tmp/archive" "$tmp/resumed"
+if "$bin" study run "$study" --dir "$tmp/resumed" --jobs 2 >"$tmp/resumed.log" 2>&1 &&
+  grep -q "study done: 4 runs, 0 failed" "$tmp/resumed.log" &&
+  [ -z "$(find "$tmp/resumed" -name 'checkpoint*')" ]; then
+  pass "a study run on the archive has nothing left to run"; else
+  fail "study run on the archive"; cat "$tmp/resumed.log" >&2; fi
 
 # 5. Bad input, before any run starts.
 printf 'tasks: [cartpole_balance]\nseeds: [1]\nsteps: 100\nconditions:\n  a: {batch_sise: 3}\n' >"$tmp/bad.yaml"
