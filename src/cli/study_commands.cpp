@@ -375,6 +375,43 @@ std::string ratio(double v) {
   return buf;
 }
 
+using SeedCurves = std::map<std::uint64_t, study::Curve>;
+
+study::Curve prefix(const study::Curve& c, std::size_t n) {
+  return {{c.steps.begin(), c.steps.begin() + long(n)},
+          {c.returns.begin(), c.returns.begin() + long(n)}};
+}
+
+// Condition minus reference, per seed both have, over the evaluations every such seed reached of
+// both; then the bootstrap over seeds.
+struct PairedDifference {
+  std::size_t seeds = 0;
+  std::int64_t step = 0;  // of the final evaluation compared
+  study::Interval final, auc;
+};
+PairedDifference paired_difference(const SeedCurves& condition, const SeedCurves& reference) {
+  std::size_t common = SIZE_MAX;
+  std::vector<std::uint64_t> seeds;
+  for (const auto& [seed, c] : condition)
+    if (reference.count(seed)) {
+      seeds.push_back(seed);
+      common = std::min({common, c.steps.size(), reference.at(seed).steps.size()});
+    }
+  PairedDifference d;
+  if (seeds.empty() || common == 0) return d;
+  std::vector<double> finals, aucs;
+  for (const auto seed : seeds) {
+    const auto c = prefix(condition.at(seed), common), r = prefix(reference.at(seed), common);
+    finals.push_back(c.returns.back() - r.returns.back());
+    aucs.push_back(study::area_under_curve(c) - study::area_under_curve(r));
+  }
+  d.seeds = seeds.size();
+  d.step = condition.at(seeds.front()).steps[common - 1];
+  d.final = study::bootstrap_mean(finals);
+  d.auc = study::bootstrap_mean(aucs);
+  return d;
+}
+
 // The NTK ratio (mean |off-diagonal| / mean diagonal) of head 1 before and after pretraining.
 std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
   std::ifstream in(json);
@@ -413,7 +450,9 @@ int report(const std::string& dir) {
   const auto runs = study::expand(s, dir);
   const fs::path out = fs::path(dir) / "report";
   fs::create_directories(out);
-  std::ostringstream curves, ntk_curves, summary, md;  // written atomically once complete
+  std::ostringstream curves, ntk_curves, summary, pairs, md;  // written atomically once complete
+  pairs << "task,condition,reference,seeds,final_step,final_diff,final_diff_low,final_diff_high,"
+           "auc_diff,auc_diff_low,auc_diff_high\n";
   curves << "task,condition,step,mean,low,high,seeds\n";
   ntk_curves << "task,condition,step,metric,mean,low,high,seeds\n";
   summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
@@ -497,20 +536,12 @@ int report(const std::string& dir) {
             ntk_change += " -> " + ratio(i.estimate) + " @ " + std::to_string(step);
         }
       }
-      std::vector<double> finals, aucs, stts, final_diffs, auc_diffs, before, after;
+      std::vector<double> finals, aucs, stts, before, after;
       for (auto& [seed, curve] : seeds) {
-        study::Curve prefix{{curve.steps.begin(), curve.steps.begin() + long(common)},
-                            {curve.returns.begin(), curve.returns.begin() + long(common)}};
-        finals.push_back(prefix.returns.back());
-        aucs.push_back(study::area_under_curve(prefix));
-        if (auto t = study::steps_to_threshold(prefix, threshold)) stts.push_back(double(*t));
-        if (base.count(seed) && base.at(seed).steps.size() >= common) {
-          const auto& b = base.at(seed);
-          study::Curve bp{{b.steps.begin(), b.steps.begin() + long(common)},
-                          {b.returns.begin(), b.returns.begin() + long(common)}};
-          final_diffs.push_back(prefix.returns.back() - bp.returns.back());
-          auc_diffs.push_back(study::area_under_curve(prefix) - study::area_under_curve(bp));
-        }
+        const study::Curve p = prefix(curve, common);
+        finals.push_back(p.returns.back());
+        aucs.push_back(study::area_under_curve(p));
+        if (auto t = study::steps_to_threshold(p, threshold)) stts.push_back(double(*t));
         for (const auto& r : runs)
           if (r.task == task && r.condition == c.name && r.seed == seed)
             if (auto n = ntk_ratios(fs::path(dir) / r.id / "pretrain.json")) {
@@ -520,10 +551,8 @@ int report(const std::string& dir) {
       }
       const auto fi = study::bootstrap_mean(finals), ai = study::bootstrap_mean(aucs);
       const study::Interval si = stts.empty() ? study::Interval{} : study::bootstrap_mean(stts);
-      const study::Interval fd = final_diffs.empty() ? study::Interval{}
-                                                     : study::bootstrap_mean(final_diffs),
-                            ad = auc_diffs.empty() ? study::Interval{}
-                                                   : study::bootstrap_mean(auc_diffs);
+      const PairedDifference to_base = paired_difference(seeds, base);
+      const study::Interval fd = to_base.final, ad = to_base.auc;
       double rb = NAN, ra = NAN;
       if (!before.empty()) {
         rb = ra = 0;
@@ -546,15 +575,29 @@ int report(const std::string& dir) {
          << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " | "
          << ntk_change << " |\n";
     }
+    if (!s.pairs.empty())
+      md << "\nPaired differences, condition minus reference (per seed, then the bootstrap):\n\n"
+         << "| condition - reference | seeds | final | AUC |\n|---|---|---|---|\n";
+    for (const auto& [condition, reference] : s.pairs) {
+      const PairedDifference d =
+          paired_difference(by_condition[condition], by_condition[reference]);
+      if (d.seeds == 0) continue;
+      md << "| " << condition << " - " << reference << " | " << d.seeds << " | " << fmt(d.final)
+         << " @ " << d.step << " | " << fmt(d.auc) << " |\n";
+      pairs << task << "," << condition << "," << reference << "," << d.seeds << "," << d.step
+            << "," << d.final.estimate << "," << d.final.low << "," << d.final.high << ","
+            << d.auc.estimate << "," << d.auc.low << "," << d.auc.high << "\n";
+    }
   }
   support::write_file_atomically((out / "curves.csv").string(), curves.str());
   support::write_file_atomically((out / "ntk_curves.csv").string(), ntk_curves.str());
   support::write_file_atomically((out / "summary.csv").string(), summary.str());
+  support::write_file_atomically((out / "pairs.csv").string(), pairs.str());
   support::write_file_atomically((out / "summary.md").string(), md.str());
-  std::printf("report: %s/{curves.csv,ntk_curves.csv,summary.csv,summary.md}%s\n", out.c_str(),
-              missing
-                  ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
-                  : "");
+  std::printf(
+      "report: %s/{curves.csv,ntk_curves.csv,summary.csv,pairs.csv,summary.md}%s\n", out.c_str(),
+      missing ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
+              : "");
   std::fflush(stdout);
   // The plots come from matplotlib (scripts/plot_study.py, next to this program when built).
   const fs::path plot = fs::path(self()).parent_path() / "plot_study.py";

@@ -175,8 +175,8 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
   if (!root.IsMap()) throw std::invalid_argument(source + ": not a mapping");
   StudyFile study;
   study.text = text;
-  YAML::Node conditions, thresholds;  // default nodes are defined: mark what was given
-  bool has_conditions = false, has_thresholds = false;
+  YAML::Node conditions, thresholds, pairs;  // default nodes are defined: mark what was given
+  bool has_conditions = false, has_thresholds = false, has_pairs = false;
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
@@ -206,6 +206,9 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
       check_settings(r, v, study.settings, "settings");
     } else if (key == "baseline") {
       study.baseline = r.scalar(v, key);
+    } else if (key == "pairs") {
+      pairs = v;
+      has_pairs = true;
     } else if (key == "thresholds") {
       thresholds = v;
       has_thresholds = true;
@@ -215,7 +218,7 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
     } else {
       r.fail(kv.first, "unknown key '" + key +
                            "' (name, tasks, seeds, steps, settings, conditions, baseline, "
-                           "thresholds)");
+                           "pairs, thresholds)");
     }
   }
   if (study.tasks.empty()) throw std::invalid_argument(source + ": no tasks");
@@ -245,6 +248,21 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
   for (const auto& c : study.conditions) baseline_known |= c.name == study.baseline;
   if (!baseline_known)
     throw std::invalid_argument(source + ": baseline '" + study.baseline + "' is no condition");
+  if (has_pairs) {
+    if (!pairs.IsSequence())
+      r.fail(pairs, "pairs: a list of [condition, reference] pairs expected");
+    for (const auto& item : pairs) {
+      const auto names = r.list(item, "pairs");
+      if (names.size() != 2 || names[0] == names[1])
+        r.fail(item, "pairs: each pair is [condition, reference], two different conditions");
+      for (const auto& n : names) {
+        bool known = false;
+        for (const auto& c : study.conditions) known |= c.name == n;
+        if (!known) r.fail(item, "pairs: '" + n + "' is no condition");
+      }
+      study.pairs.emplace_back(names[0], names[1]);
+    }
+  }
   if (has_thresholds) {
     r.require_map(thresholds, "thresholds");
     for (const auto& kv : thresholds) {

@@ -95,6 +95,11 @@ for name in ("cartpole_balance.png", "curves_grid.png", "cartpole_balance_ntk.pn
     assert image.shape[0] > 200 and image.shape[1] > 300, image.shape
     assert image[..., :3].std() > 0.05, f"{name} looks blank"
 assert "| pretrained | 2 |" in open(f"{out}/summary.md").read()
+pairs = list(csv.DictReader(open(f"{out}/pairs.csv")))
+assert [(p["condition"], p["reference"], p["seeds"]) for p in pairs] == [("pretrained", "random_init", "2")], pairs
+for key in ("final_diff", "final_diff_low", "final_diff_high", "auc_diff", "auc_diff_low", "auc_diff_high"):
+    assert pairs[0][key] == rows[1][key], (key, pairs[0], rows[1])
+assert "| pretrained - random_init | 2 |" in open(f"{out}/summary.md").read()
 PY
 then pass "report tables parse, plots not blank"; else fail "report contents"; fi
 

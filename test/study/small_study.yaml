@@ -13,6 +13,7 @@ settings:
   log_every: 250
   ntk_every: 500
 baseline: random_init
+pairs: [[pretrained, random_init]]  # the baseline's difference again, as a pair: the same numbers
 conditions:
   random_init: {}
   pretrained:

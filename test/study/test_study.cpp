@@ -105,7 +105,27 @@ TEST(Study, BadFilesAreRefusedNamingTheLine) {
   expect_refused(head + "conditions:\n  a: {}\nbaseline: b\n", "baseline 'b' is no condition");
   expect_refused(head + "colors: 3\nconditions:\n  a: {}\n", "s.yaml line 4: unknown key 'colors'");
   expect_refused(head, "no conditions");
+  const std::string two = head + "conditions:\n  a: {}\n  b: {activation: tanh}\n";
+  expect_refused(two + "pairs: [[b, c]]\n", "s.yaml line 7: pairs: 'c' is no condition");
+  expect_refused(two + "pairs: [[b, b]]\n", "line 7: pairs: each pair is [condition, reference]");
+  expect_refused(two + "pairs: [[a, b, a]]\n", "each pair is [condition, reference]");
+  expect_refused(two + "pairs: {b: a}\n", "line 7: pairs: a list of [condition, reference]");
   expect_refused(head + "conditions:\n  a: {log_std_min: 5}\n", "log_std_min must be below");
+}
+
+TEST(Study, PairsAreReadAndDoNotMakeAnotherStudy) {
+  const std::string text =
+      "tasks: [cartpole_swingup]\nseeds: [1]\nsteps: 100\nconditions:\n"
+      "  a: {}\n  b: {activation: tanh}\n  c: {hidden: [8]}\n";
+  const StudyFile s = parse_study(text + "pairs: [[b, a], [c, b]]\n");
+  ASSERT_EQ(s.pairs.size(), 2u);
+  EXPECT_EQ(s.pairs[1], std::make_pair(std::string("c"), std::string("b")));
+  // Reporting only: the same runs, so a directory of the study without pairs takes it.
+  const fs::path dir = fs::temp_directory_path() / ("ntk_sac_pairs_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  claim_directory(parse_study(text), dir.string());
+  EXPECT_NO_THROW(claim_directory(s, dir.string()));
+  fs::remove_all(dir);
 }
 
 TEST(Study, ADirectoryBelongsToOneStudy) {

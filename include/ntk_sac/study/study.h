@@ -41,6 +41,9 @@ struct StudyFile {
   std::map<std::string, std::string> settings;  ///< shared by every condition
   std::vector<Condition> conditions;
   std::string baseline;  ///< condition the others are compared with (the first if not given)
+  /// (condition, reference): further paired differences the report gives, e.g. FFN pretrained
+  /// against FFN beside both against the MLP baseline. Reporting only: runs do not depend on it.
+  std::vector<std::pair<std::string, std::string>> pairs;
   std::map<std::string, double> thresholds;  ///< per task: return for "steps to threshold"
   std::string text;                          ///< the file as read
 };

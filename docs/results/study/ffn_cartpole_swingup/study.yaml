@@ -19,6 +19,7 @@ settings:
   ntk_every: 5000
   fourier_scale: 3.0e-3
 baseline: mlp
+pairs: [[ffn_pretrained, ffn]]  # Figure 7: FFN with and without pretraining
 thresholds: {cartpole_swingup: 600}
 conditions:
   mlp:
