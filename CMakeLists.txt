@@ -284,10 +284,14 @@ if(CATKIN_ENABLE_TESTING)
     ${PROJECT_SOURCE_DIR}/test/launch/pytorch_reference_ends.sh ${CATKIN_DEVEL_PREFIX})
   set_tests_properties(pytorch_reference_ends PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # The libFuzzer targets of test/fuzz/ (clang, ASAN+UBSAN): built against the libraries above,
-  # every saved crash input replayed, then each target fuzzed for 20 s.
-  get_filename_component(workspace_dir ${CATKIN_DEVEL_PREFIX} DIRECTORY)
-  add_test(NAME fuzz COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh 20)
-  set_tests_properties(fuzz PROPERTIES TIMEOUT 600 ENVIRONMENT "NTK_SAC_WS=${workspace_dir}")
+  # every saved crash input replayed, then each target fuzzed for 20 s. Release builds only: the
+  # targets bring clang's sanitizer runtime, which cannot share a program with GCC's of a
+  # sanitizer build's libraries.
+  if(NOT NTK_SAC_SANITIZE)
+    get_filename_component(workspace_dir ${CATKIN_DEVEL_PREFIX} DIRECTORY)
+    add_test(NAME fuzz COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh 20)
+    set_tests_properties(fuzz PROPERTIES TIMEOUT 600 ENVIRONMENT "NTK_SAC_WS=${workspace_dir}")
+  endif()
   # Benchmarks (Google Benchmark): built by `make benchmarks`, run by hand, never by ctest.
   find_package(benchmark REQUIRED)
   add_custom_target(benchmarks)
