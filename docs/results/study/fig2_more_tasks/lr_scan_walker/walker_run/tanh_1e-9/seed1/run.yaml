@@ -1,0 +1,5 @@
+id: walker_run/tanh_1e-9/seed1
+task: walker_run
+condition: tanh_1e-9
+seed: 1
+pretraining: "episodes 20, epochs 100, lr 1e-09, a preset, b preset, mu preset, batch preset, num_u preset"
