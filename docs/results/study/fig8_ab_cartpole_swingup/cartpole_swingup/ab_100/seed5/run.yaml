@@ -1,0 +1,5 @@
+id: cartpole_swingup/ab_100/seed5
+task: cartpole_swingup
+condition: ab_100
+seed: 5
+pretraining: "episodes 100, epochs 20, lr 3e-10, a 1, b 0.01, mu preset, batch preset, num_u preset"
