@@ -251,16 +251,17 @@ class EpochLoop {
   // One epoch of SGD ascent, progress.heads[h].j its mean objective; false if the run has to
   // stop (diverged(), cancelled()).
   virtual bool train_epoch(int epoch, EpochProgress& progress) = 0;
-  // The NTK of head h on the probe, as saved (float32), so it equals `ntk_sac ntk` on the file.
-  virtual nn::MatrixD head_kernel(int h) = 0;
+  // The NTK of both heads on the probe, as saved (float32), so it equals `ntk_sac ntk` on the
+  // file.
+  virtual std::array<nn::MatrixD, 2> head_kernels() = 0;
   // Writes the critic, with the number of epochs done in its metadata, to cfg_.out_path.
   virtual void save(int epochs_done) = 0;
 
   // Both heads' kernels and metrics, the latter also into p's head statistics.
   void measure(EpochProgress& p, std::array<NtkMetrics, 2>& full,
                std::array<nn::MatrixD, 2>& kernels) {
+    kernels = head_kernels();
     for (std::size_t h = 0; h < 2; ++h) {
-      kernels[h] = head_kernel(int(h));
       full[h] = ntk_metrics(kernels[h]);
       p.heads[h].mean_diagonal = full[h].mean_diagonal;
       p.heads[h].mean_abs_off_diagonal = full[h].mean_abs_off_diagonal;
@@ -366,8 +367,9 @@ class Run final : public EpochLoop {
     return true;
   }
 
-  nn::MatrixD head_kernel(int h) override {
-    return saved_head_kernel(critic_.spec, critic_.q[std::size_t(h)], probe_);
+  std::array<nn::MatrixD, 2> head_kernels() override {
+    return {saved_head_kernel(critic_.spec, critic_.q[0], probe_),
+            saved_head_kernel(critic_.spec, critic_.q[1], probe_)};
   }
 
   void save(int epochs_done) override {
@@ -554,12 +556,12 @@ class PixelRun final : public EpochLoop {
       }
   }
 
-  nn::MatrixD head_kernel(int h) override {
+  std::array<nn::MatrixD, 2> head_kernels() override {
     PixelCritic<float> saved(critic_.spec());
     saved.parameters() = critic_.parameters().template cast<float>();
     const nn::MatrixF obs = probe_obs_.template cast<float>();
     const nn::MatrixF action = probe_action_.template cast<float>();
-    return pixel_ntk(saved, h, obs, action);
+    return {pixel_ntk(saved, 0, obs, action), pixel_ntk(saved, 1, obs, action)};
   }
 
   void save(int epochs_done) override {

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -244,9 +245,11 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
     study.conditions.push_back(std::move(c));
   }
   if (study.baseline.empty()) study.baseline = study.conditions.front().name;
-  bool baseline_known = false;
-  for (const auto& c : study.conditions) baseline_known |= c.name == study.baseline;
-  if (!baseline_known)
+  const auto is_condition = [&](const std::string& name) {
+    return std::any_of(study.conditions.begin(), study.conditions.end(),
+                       [&](const Condition& c) { return c.name == name; });
+  };
+  if (!is_condition(study.baseline))
     throw std::invalid_argument(source + ": baseline '" + study.baseline + "' is no condition");
   if (has_pairs) {
     if (!pairs.IsSequence())
@@ -255,11 +258,8 @@ StudyFile parse_study_yaml(const std::string& text, const std::string& source) {
       const auto names = r.list(item, "pairs");
       if (names.size() != 2 || names[0] == names[1])
         r.fail(item, "pairs: each pair is [condition, reference], two different conditions");
-      for (const auto& n : names) {
-        bool known = false;
-        for (const auto& c : study.conditions) known |= c.name == n;
-        if (!known) r.fail(item, "pairs: '" + n + "' is no condition");
-      }
+      for (const auto& n : names)
+        if (!is_condition(n)) r.fail(item, "pairs: '" + n + "' is no condition");
       study.pairs.emplace_back(names[0], names[1]);
     }
   }
