@@ -278,11 +278,14 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME multi_seed_ends COMMAND bash ${PROJECT_SOURCE_DIR}/test/launch/multi_seed_ends.sh
     ${CATKIN_DEVEL_PREFIX})
   set_tests_properties(multi_seed_ends PROPERTIES TIMEOUT 200)
-  # pytorch_reference.launch ends by itself when its budget ends inside an episode (needs PyTorch;
-  # skipped without it).
+  # pytorch_reference.launch and pytorch_reference_pixels.launch end by themselves when their
+  # budget ends inside an episode (need PyTorch; skipped without it).
   add_test(NAME pytorch_reference_ends COMMAND bash
     ${PROJECT_SOURCE_DIR}/test/launch/pytorch_reference_ends.sh ${CATKIN_DEVEL_PREFIX})
   set_tests_properties(pytorch_reference_ends PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  add_test(NAME pytorch_reference_pixels_ends COMMAND bash
+    ${PROJECT_SOURCE_DIR}/test/launch/pytorch_reference_ends.sh ${CATKIN_DEVEL_PREFIX} pixels)
+  set_tests_properties(pytorch_reference_pixels_ends PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   # The libFuzzer targets of test/fuzz/ (clang, ASAN+UBSAN): built against the libraries above,
   # every saved crash input replayed, then each target fuzzed for 20 s. Release builds only: the
   # targets bring clang's sanitizer runtime, which cannot share a program with GCC's of a
@@ -323,10 +326,10 @@ install(DIRECTORY models config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTIN
 catkin_install_python(PROGRAMS bench/pytorch_encoder.py bench/pytorch_pixels.py
   bench/pytorch_sac_update.py scripts/check_pytorch.py scripts/load_pytorch_sac.py
   scripts/load_pytorch_sac_ae.py scripts/plot_study.py
-  scripts/pytorch_sac_agent.py
+  scripts/pytorch_sac_agent.py scripts/pytorch_sac_ae_agent.py
   scripts/wait_for_agents.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES scripts/ntk_sac_torch.py scripts/safetensors_raw.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
+install(FILES scripts/ntk_sac_torch.py scripts/pytorch_sac_ae.py scripts/safetensors_raw.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})  # their module
 install(PROGRAMS bench/compare_pytorch.sh bench/compare_pytorch_fourier.sh
   bench/compare_pytorch_pixels.sh scripts/build.sh
   scripts/experiment.sh scripts/experiment_ros.sh scripts/install_deps.sh scripts/print_curves.sh scripts/setup.sh

@@ -75,9 +75,12 @@ class Sac:
             a = torch.tanh(self.dist(o)[0]) if deterministic else self.sample(o)[0]
             return a.clamp(-1, 1)[0].numpy()
 
+    def updates_at(self, step):
+        """Updates at training step `step` once the seed steps are over: one a step."""
+        return 1
+
     def update(self, buf, step):
-        idx = np.random.randint(0, buf.size, size=self.batch)
-        obs, act, rew, nxt = (torch.as_tensor(x[idx]) for x in (buf.obs, buf.act, buf.rew, buf.nxt))
+        obs, act, rew, nxt = buf.sample(self.batch)
         alpha = self.log_alpha.exp()
         with torch.no_grad():
             a2, logp2 = self.sample(nxt)
@@ -109,12 +112,21 @@ class Sac:
 
 
 class Replay:
-    def __init__(self, obs_dim, act_dim, capacity):
-        self.obs = np.zeros((capacity, obs_dim), np.float32)
-        self.nxt = np.zeros((capacity, obs_dim), np.float32)
+    """Transitions; observations of shape obs_shape as obs_type (pixels: frame stacks as bytes,
+    as pytorch_sac_ae's buffer keeps them)."""
+
+    def __init__(self, obs_shape, act_dim, capacity, obs_type=np.float32):
+        self.obs = np.zeros((capacity,) + tuple(obs_shape), obs_type)
+        self.nxt = np.zeros((capacity,) + tuple(obs_shape), obs_type)
         self.act = np.zeros((capacity, act_dim), np.float32)
         self.rew = np.zeros((capacity, 1), np.float32)
         self.size = 0
+
+    def sample(self, n):
+        """n transitions drawn uniformly (with replacement): obs, action, reward, next_obs."""
+        idx = np.random.randint(0, self.size, size=n)
+        return tuple(torch.as_tensor(x[idx], dtype=torch.float32)
+                     for x in (self.obs, self.act, self.rew, self.nxt))
 
     def add(self, o, a, r, o2):
         i = self.size
@@ -151,20 +163,29 @@ class Node:
         rospy.Subscriber("task_info", TaskInfo, self.on_info, queue_size=1)
         rospy.Subscriber("observation", Observation, self.on_obs, queue_size=10, tcp_nodelay=True)
 
+    def make_agent(self, info):
+        """The learner and its replay buffer for the simulator's task."""
+        return (Sac(info.obs_dim, info.action_dim, self.hidden, self.batch_size, self.seed),
+                Replay((info.obs_dim,), info.action_dim, self.steps))
+
     def on_info(self, msg):
         if self.agent is None:
-            self.agent = Sac(msg.obs_dim, msg.action_dim, self.hidden, self.batch_size, self.seed)
-            self.buf = Replay(msg.obs_dim, msg.action_dim, self.steps)
+            self.agent, self.buf = self.make_agent(msg)
             self.act_dim = msg.action_dim
 
     def on_obs(self, msg):
-        if self.agent is None or self.finished:
-            return
-        if (msg.episode, msg.step) == self.answered:
-            # sim_node resends an observation it got no action for (resend_period): answer again.
-            self.pub.publish(self.last_action)
-            return
-        obs = np.asarray(msg.observation, np.float32)
+        if self.agent is not None and not self.finished and not self.resend(msg):
+            self.handle(msg, np.asarray(msg.observation, np.float32))
+
+    def resend(self, msg):
+        """sim_node resends an observation it got no action for (resend_period): answer again."""
+        if (msg.episode, msg.step) != self.answered:
+            return False
+        self.pub.publish(self.last_action)
+        return True
+
+    def handle(self, msg, obs):
+        """Answers observation `msg` (whose agent observation is `obs`) and learns."""
         if msg.step > 0:
             self.ret += msg.reward
             if not self.evaluating and self.prev is not None:
@@ -187,12 +208,17 @@ class Node:
                 action = np.random.uniform(-1, 1, self.act_dim).astype(np.float32)
             else:
                 action = self.agent.act(obs, False)
-                self.agent.update(self.buf, self.step)
+                for _ in range(self.agent.updates_at(self.step)):
+                    self.learn()
             self.prev = (obs, action)
             self.step += 1
         self.answered = (msg.episode, msg.step)
         self.last_action = Action(episode=msg.episode, step=msg.step, action=action.tolist())
         self.pub.publish(self.last_action)
+
+    def learn(self):
+        """One update at the current training step."""
+        self.agent.update(self.buf, self.step)
 
     def reset_simulator(self):
         rospy.wait_for_service("reset", timeout=30)

@@ -85,7 +85,8 @@ void run(const PixelOutputsArgs& a) {
   sac::PixelUpdateStats stats;
   agent->compute_critic_gradients(batch, stats);
   agent->compute_actor_gradients(batch, eps, stats);
-  if (agent->has_decoder()) agent->compute_decoder_gradients(batch, dequantise, stats);
+  // The actor pass just ran on these frames: the decoder reuses it, as an update does.
+  if (agent->has_decoder()) agent->compute_decoder_gradients(batch, dequantise, true, stats);
 
   // Row-major matrices in torch's [rows, cols] layout.
   nn::SafeTensors out;

@@ -289,7 +289,7 @@ void PixelSacAgent::update_on(const Batch& batch, const nn::MatrixF& next_eps,
   if (stats.target_updated) soft_update_target();
   stats.decoder_updated = config_.decoder && step % config_.decoder_update_frequency == 0;
   if (stats.decoder_updated) {
-    compute_decoder_gradients(batch, dequantise, stats);
+    compute_decoder_gradients(batch, dequantise, /*features_ready=*/stats.actor_updated, stats);
     const auto n = Eigen::Index(encoder_size_);
     encoder_opt_.step(nn::VectorMap<float>(critic_group_.parameters().data(), n),
                       nn::ConstVectorMap<float>(critic_group_.gradients().data(), n));
@@ -345,8 +345,10 @@ void PixelSacAgent::compute_actor_gradients(const Batch& batch, const nn::Matrix
   const auto b = float(batch.size());
   const float alpha = std::exp(log_alpha_[0]);
   stats.alpha = alpha;
-  // Both encoders detached after the convolutions, which are one set of weights: one pass.
-  const nn::MatrixF& conv = actor_convs_.forward(batch.obs);
+  // Both encoders detached after the convolutions, which are one set of weights: one pass, through
+  // the critic's, whose activations and features the decoder step then reuses (an actor step
+  // moves neither the convolutions nor the critic's fc and LayerNorm).
+  const nn::MatrixF& conv = critic_convs_.forward(batch.obs);
   dist_.sample(actor_trunk_.forward(actor_head_.forward(conv)), eps, float(config_.log_std_min),
                float(config_.log_std_max));
   sa_.leftCols(f) = critic_head_.forward(conv);
@@ -377,10 +379,11 @@ void PixelSacAgent::compute_actor_gradients(const Batch& batch, const nn::Matrix
 }
 
 void PixelSacAgent::compute_decoder_gradients(const Batch& batch, const nn::MatrixF& dequantise,
-                                              PixelUpdateStats& stats) {
+                                              bool features_ready, PixelUpdateStats& stats) {
   if (!config_.decoder) throw std::logic_error("pixel SAC: no decoder (decoder none)");
   const auto b = float(batch.size());
-  const nn::MatrixF& h = critic_head_.forward(critic_convs_.forward(batch.obs));
+  const nn::MatrixF& h = features_ready ? critic_head_.output()
+                                        : critic_head_.forward(critic_convs_.forward(batch.obs));
   const nn::MatrixF& rec = decoder_.forward(h);
   const auto n = float(rec.size());
   // Target: pytorch_sac_ae's preprocess_obs, 5 bits: floor(x / 8) / 32 + U(0, 1/32) - 0.5 of the

@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# ctest `pytorch_reference_ends`: `roslaunch ntk_sac pytorch_reference.launch` with a step budget
-# that ends inside an episode (1500 steps, episodes of 1000) ends by itself, with the evaluations
-# after the episodes in which the step count passed 1000 and at the end, as `ntk_sac train` writes
-# them. Skipped (exit 77) when PyTorch (python3-torch) is not installed.
-# Usage: pytorch_reference_ends.sh DEVEL_PREFIX
+# ctests `pytorch_reference_ends` and `pytorch_reference_pixels_ends`: `roslaunch ntk_sac
+# pytorch_reference.launch` (state) or `pytorch_reference_pixels.launch` (pixels: the camera's
+# 16x16 frames at action repeat 8, tiny networks) with a step budget that ends inside an episode
+# ends by itself, with the evaluations after the episodes in which the step count passed a
+# multiple of eval_every and at the end, as `ntk_sac train` writes them. State: 1500 steps in
+# episodes of 1000, evaluations at 1000 and 1500; pixels: 300 steps in episodes of 125, at 125,
+# 250 and 300. Skipped (exit 77) when PyTorch (python3-torch) is not installed.
+# Usage: pytorch_reference_ends.sh DEVEL_PREFIX [state|pixels]
 set -eo pipefail
 devel=$1
+mode=${2:-state}
 export PATH=/usr/bin:$PATH ROS_HOSTNAME=localhost
 if ! /usr/bin/python3 -c 'import torch' 2>/dev/null; then
   echo "SKIPPED: PyTorch is not installed (scripts/install_deps.sh --bench installs python3-torch)"
@@ -25,20 +29,28 @@ export ROS_MASTER_URI=http://localhost:$port
 cd "$work"
 start=$(date +%s)
 status=0
-timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac pytorch_reference.launch task:=cartpole_balance \
-  steps:=1500 num_seed_steps:=1000 eval_every:=1000 eval_episodes:=1 hidden:='[16, 16]' batch:=16 \
-  out:=out >"$work/launch.log" 2>&1 || status=$?
+if [ "$mode" = pixels ]; then
+  launch=(pytorch_reference_pixels.launch action_repeat:=8 image_size:=16 feature_dim:=8
+    steps:=300 num_seed_steps:=100 eval_every:=125 hidden:='[16]' batch:=8 threads:=1)
+  evaluations=125,250,300
+else
+  launch=(pytorch_reference.launch steps:=1500 num_seed_steps:=1000 eval_every:=1000
+    hidden:='[16, 16]' batch:=16)
+  evaluations=1000,1500
+fi
+timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac "${launch[@]}" task:=cartpole_balance \
+  eval_episodes:=1 out:=out >"$work/launch.log" 2>&1 || status=$?
 elapsed=$(($(date +%s) - start))
 failures=0
 fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 if [ $status -eq 124 ] || [ $status -eq 137 ]; then
-  fail "pytorch_reference.launch did not end by itself within 240 s"
+  fail "${launch[0]} did not end by itself within 240 s"
 fi
-/usr/bin/python3 - "$work/out/eval.csv" <<'PY' || fail "eval.csv is not the two evaluations (steps 1000 and 1500)"
+/usr/bin/python3 - "$work/out/eval.csv" "$evaluations" <<'PY' || fail "eval.csv is not the evaluations at steps $evaluations"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 print("eval.csv:", [(r["step"], r["mean_return"]) for r in rows])
-sys.exit(0 if [r["step"] for r in rows] == ["1000", "1500"]
+sys.exit(0 if [r["step"] for r in rows] == sys.argv[2].split(",")
          and all(math.isfinite(float(r["mean_return"])) for r in rows) else 1)
 PY
 if [ $failures -ne 0 ]; then
@@ -46,4 +58,4 @@ if [ $failures -ne 0 ]; then
   tail -n 40 "$work/launch.log"
   exit 1
 fi
-echo "pytorch_reference.launch (1500 steps) ended by itself in ${elapsed}s (roslaunch exit $status)"
+echo "${launch[0]} ended by itself in ${elapsed}s with evaluations at $evaluations (roslaunch exit $status)"

@@ -142,20 +142,43 @@ TEST(PixelSacAgent, DecoderGradientsMatchCentralDifferences) {
   const Inputs in = inputs(agent, 3);
   jitter(agent);
   PixelUpdateStats stats;
-  agent.compute_decoder_gradients(in.batch, in.dequantise, stats);
+  agent.compute_decoder_gradients(in.batch, in.dequantise, false, stats);
   const nn::VectorF decoder_grad = agent.decoder_gradients();
   const auto encoder = Eigen::Index(agent.encoder_parameters());
   nn::VectorF encoder_grad = nn::VectorF::Zero(agent.critic_gradients().size());
   encoder_grad.head(encoder) = agent.critic_gradients().head(encoder);
   auto loss = [&] {
     PixelUpdateStats s;
-    agent.compute_decoder_gradients(in.batch, in.dequantise, s);
+    agent.compute_decoder_gradients(in.batch, in.dequantise, false, s);
     return s.reconstruction_loss + c.decoder_latent_lambda * s.latent_loss;
   };
   expect_directional_derivative(agent.decoder_parameters(), decoder_grad, 0, decoder_grad.size(),
                                 loss, "decoder");
   expect_directional_derivative(agent.critic_parameters(), encoder_grad, 0, encoder, loss,
                                 "encoder through the decoder");
+}
+
+// The decoder step after an actor step reuses the encoder pass the actor made on the same frames
+// (the update's even steps): the gradients are those of a pass of its own, bit for bit.
+TEST(PixelSacAgent, DecoderReusesTheActorsEncoderPass) {
+  PixelSacAgent agent(kAct, tiny_config(), 5);
+  const Inputs in = inputs(agent, 3), other = inputs(agent, 4);
+  jitter(agent);
+  PixelUpdateStats stats;
+  agent.compute_critic_target(other.batch, other.next_eps);
+  agent.compute_critic_gradients(other.batch, stats);  // leaves the encoder on other frames
+  agent.compute_actor_gradients(in.batch, in.eps, stats);
+  PixelUpdateStats reused, fresh;
+  agent.compute_decoder_gradients(in.batch, in.dequantise, true, reused);
+  const nn::VectorF decoder_grad = agent.decoder_gradients();
+  const nn::VectorF critic_grad = agent.critic_gradients();
+  agent.compute_critic_gradients(other.batch, stats);
+  agent.compute_decoder_gradients(in.batch, in.dequantise, false, fresh);
+  EXPECT_EQ(reused.reconstruction_loss, fresh.reconstruction_loss);
+  EXPECT_EQ(reused.latent_loss, fresh.latent_loss);
+  EXPECT_EQ(decoder_grad, agent.decoder_gradients());
+  const auto encoder = Eigen::Index(agent.encoder_parameters());
+  EXPECT_EQ(critic_grad.head(encoder), agent.critic_gradients().head(encoder));
 }
 
 // With a zero decoder the reconstruction is 0, so the loss is the mean square of the target:
@@ -165,7 +188,7 @@ TEST(PixelSacAgent, ReconstructionTargetIsFiveBitDequantisedObservation) {
   const Inputs in = inputs(agent, 4);
   agent.decoder_parameters().setZero();
   PixelUpdateStats stats;
-  agent.compute_decoder_gradients(in.batch, in.dequantise, stats);
+  agent.compute_decoder_gradients(in.batch, in.dequantise, false, stats);
   double sum = 0;
   for (Eigen::Index i = 0; i < in.batch.obs.size(); ++i) {
     const int x = int(std::lround(in.batch.obs.data()[i] * 255));

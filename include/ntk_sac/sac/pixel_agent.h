@@ -66,9 +66,11 @@ class PixelSacAgent {
   /// d(actor loss)/d(actor fc, ln, trunk) into actor_gradients(), and stats.alpha_grad.
   void compute_actor_gradients(const Batch& batch, const nn::MatrixF& eps, UpdateStats& stats);
   /// d(reconstruction + latent loss)/d(decoder) into decoder_gradients() and /d(encoder) into
-  /// the encoder's part of critic_gradients().
+  /// the encoder's part of critic_gradients(). `features_ready`: the critic's encoder last ran on
+  /// batch.obs with its current weights (compute_actor_gradients since the last critic step), so
+  /// its activations are used instead of a second forward pass.
   void compute_decoder_gradients(const Batch& batch, const nn::MatrixF& dequantise,
-                                 PixelUpdateStats& stats);
+                                 bool features_ready, PixelUpdateStats& stats);
   void soft_update_target();
 
   /// Critic: encoder convs, encoder fc/ln, Q1, Q2 in one buffer (encoder first).
