@@ -113,9 +113,10 @@ target_compile_definitions(ntk_sac_tasks PRIVATE
   NTK_SAC_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
   NTK_SAC_INSTALL_MODEL_DIR="${share_dir}/models")
 
-# The NTK toolkit (pretrain/ntk.h): kernels, metrics, heatmaps. Its own library, below SAC,
-# because the training loop monitors the critic's NTK as pretraining measures it.
-add_library(ntk_sac_ntk src/pretrain/ntk.cpp)
+# The NTK toolkit (pretrain/ntk.h, pixel_ntk.h): kernels, metrics, heatmaps. Its own library,
+# below SAC, because the training loop monitors the critic's NTK as pretraining measures it.
+set(ntk_sources src/pretrain/ntk.cpp src/pretrain/pixel_ntk.cpp)
+add_library(ntk_sac_ntk ${ntk_sources})
 ntk_sac_core_target(ntk_sac_ntk)
 target_link_libraries(ntk_sac_ntk PUBLIC ntk_sac_nn ntk_sac_tasks)
 
@@ -130,7 +131,9 @@ target_compile_definitions(ntk_sac_sac PRIVATE
 
 # Pretraining (Algorithm 1).
 file(GLOB pretrain_sources CONFIGURE_DEPENDS src/pretrain/*.cpp)
-list(REMOVE_ITEM pretrain_sources ${PROJECT_SOURCE_DIR}/src/pretrain/ntk.cpp)
+foreach(source ${ntk_sources})
+  list(REMOVE_ITEM pretrain_sources ${PROJECT_SOURCE_DIR}/${source})
+endforeach()
 add_library(ntk_sac_pretrain ${pretrain_sources})
 ntk_sac_core_target(ntk_sac_pretrain)
 target_link_libraries(ntk_sac_pretrain PUBLIC ntk_sac_sac)

@@ -105,14 +105,30 @@ void FrameReplayBuffer::sample(Batch& batch, Rng& rng) const {
     do {  // rejects the episodes' final frames and stacks reaching evicted frames
       f = oldest + std::int64_t(uniform_index(rng, std::uint64_t(frames_ - 1 - oldest)));
     } while (!sampleable(f));
-    stack_at(f, batch.obs.row(i).data());
-    stack_at(f + 1, batch.next_obs.row(i).data());
-    const std::int64_t s = slot(f);
-    std::copy(action_.get() + s * action_dim_, action_.get() + (s + 1) * action_dim_,
-              batch.action.row(i).data());
-    batch.reward(i, 0) = reward_[s];
-    batch.not_done(i, 0) = not_done_[s];
+    copy_transition(f, batch.obs.row(i).data(), batch.action.row(i).data(), &batch.reward(i, 0),
+                    batch.next_obs.row(i).data(), &batch.not_done(i, 0));
   }
+}
+
+void FrameReplayBuffer::copy_transition(std::int64_t f, float* obs, float* action, float* reward,
+                                        float* next_obs, float* not_done) const {
+  stack_at(f, obs);
+  stack_at(f + 1, next_obs);
+  const std::int64_t s = slot(f);
+  std::copy(action_.get() + s * action_dim_, action_.get() + (s + 1) * action_dim_, action);
+  *reward = reward_[s];
+  *not_done = not_done_[s];
+}
+
+void FrameReplayBuffer::transition(std::int64_t k, float* obs, float* action, float* reward,
+                                   float* next_obs, float* not_done) const {
+  if (k < 0 || k >= size())
+    throw std::out_of_range("FrameReplayBuffer::transition: " + std::to_string(k) + " of " +
+                            std::to_string(size()));
+  std::int64_t f = std::max<std::int64_t>(0, frames_ - capacity_);
+  for (std::int64_t seen = -1;; ++f)
+    if (sampleable(f) && ++seen == k) break;
+  copy_transition(f, obs, action, reward, next_obs, not_done);
 }
 
 void FrameReplayBuffer::save(nn::SafeTensors& st, const std::string& prefix) const {

@@ -32,6 +32,14 @@ bool StateLoopAgent::update(std::int64_t step, UpdateStats* stats) {
   return agent_.update(step, stats);
 }
 
+NtkProbe StateLoopAgent::draw_ntk_probe(int n, std::uint64_t seed) const {
+  return sac::draw_ntk_probe(agent_.replay(), n, seed);
+}
+
+NtkRecord StateLoopAgent::measure_ntk(const NtkProbe& probe) {
+  return sac::measure_ntk(agent_, probe);
+}
+
 void StateLoopAgent::save(nn::SafeTensors& st, bool with_replay) const {
   agent_.save(st, with_replay);
 }
@@ -87,6 +95,14 @@ bool PixelLoopAgent::update(std::int64_t step, UpdateStats* stats) {
 }
 
 std::int64_t PixelLoopAgent::replay_size() const { return agent_.replay().size(); }
+
+NtkProbe PixelLoopAgent::draw_ntk_probe(int n, std::uint64_t seed) const {
+  return sac::draw_ntk_probe(agent_.replay(), n, seed);
+}
+
+NtkRecord PixelLoopAgent::measure_ntk(const NtkProbe& probe) {
+  return sac::measure_ntk(agent_, probe);
+}
 
 void PixelLoopAgent::save(nn::SafeTensors& st, bool with_replay) const {
   agent_.save(st);

@@ -4,10 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <stdexcept>
 #include <vector>
 
 #include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/pretrain/pixel_ntk.h"
 #include "ntk_sac/sac/agent.h"
+#include "ntk_sac/sac/pixel_agent.h"
 
 namespace ntk_sac::sac {
 
@@ -62,7 +65,11 @@ void NtkProbe::read_from(const nn::SafeTensors& st, const std::string& prefix, i
                                 "*) holds non-finite values");
 }
 
-NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed) {
+namespace {
+
+// n distinct transitions of a replay buffer of either kind, its transitions indexed 0..size()-1.
+template <typename Buffer>
+NtkProbe draw(const Buffer& replay, int o, int n, std::uint64_t seed) {
   const std::int64_t available = replay.size();
   n = int(std::min<std::int64_t>(n, available));
   // A partial Fisher-Yates shuffle of the transition indices: n distinct ones.
@@ -71,7 +78,7 @@ NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed) {
   std::iota(order.begin(), order.end(), 0);
   Rng rng(derive_seed(seed, 0x6e746b));  // a stream of its own ("ntk")
   NtkProbe p;
-  const int o = replay.obs_dim(), a = replay.action_dim();
+  const int a = replay.action_dim();
   p.obs.resize(n, o);
   p.action.resize(n, a);
   p.reward.resize(n, 1);
@@ -84,6 +91,38 @@ NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed) {
                       &p.reward(i, 0), p.next_obs.row(i).data(), &p.not_done(i, 0));
   }
   return p;
+}
+
+// The TD interference of Q1 (ntk_monitor.h) from its kernel K and the TD errors delta.
+void set_td_interference(NtkRecord& r, const nn::MatrixD& k, const nn::VectorD& delta) {
+  const auto n = double(delta.size());
+  const nn::MatrixD rho = delta.asDiagonal() * k * delta.asDiagonal();
+  const double diagonal = rho.diagonal().sum();
+  if (n > 1) r.td_interference = (rho.sum() - diagonal) / (n * (n - 1));
+  if (diagonal != 0) r.td_interference_ratio = r.td_interference / (diagonal / n);
+}
+
+pretrain::PixelCriticSpec critic_spec(const PixelSacAgent& agent) {
+  const PixelSacConfig& c = agent.config();
+  pretrain::PixelCriticSpec s;
+  s.action_dim = agent.action_dim();
+  s.image_size = c.image_size;
+  s.frame_stack = c.frame_stack;
+  s.filters = c.filters;
+  s.strides = c.strides;
+  s.feature_dim = c.feature_dim;
+  s.hidden = c.hidden;
+  return s;
+}
+
+}  // namespace
+
+NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed) {
+  return draw(replay, replay.obs_dim(), n, seed);
+}
+
+NtkProbe draw_ntk_probe(const FrameReplayBuffer& replay, int n, std::uint64_t seed) {
+  return draw(replay, replay.observation_size(), n, seed);
 }
 
 void save_ntk_probe(const std::string& path, const NtkProbe& probe, const std::string& task) {
@@ -146,10 +185,35 @@ NtkRecord measure_ntk(const SacAgent& agent, const NtkProbe& probe) {
   for (int i = 0; i < n; ++i)
     delta[i] =
         double(probe.reward(i, 0)) + gamma * double(probe.not_done(i, 0)) * next_q(i, 0) - q(i, 0);
-  const nn::MatrixD rho = delta.asDiagonal() * k * delta.asDiagonal();
-  const double diagonal = rho.diagonal().sum();
-  if (n > 1) r.td_interference = (rho.sum() - diagonal) / (double(n) * (n - 1));
-  if (diagonal != 0) r.td_interference_ratio = r.td_interference / (diagonal / n);
+  set_td_interference(r, k, delta);
+  return r;
+}
+
+NtkRecord measure_ntk(PixelSacAgent& agent, const NtkProbe& probe) {
+  const pretrain::PixelCriticSpec spec = critic_spec(agent);
+  pretrain::PixelCritic<float> critic(spec), target(spec);
+  if (critic.num_parameters() != std::size_t(agent.critic_parameters().size()))
+    throw std::logic_error("NTK monitor: the pixel critic's layout is not the agent's");
+  critic.parameters() = agent.critic_parameters();
+  target.parameters() = agent.target_parameters();
+  NtkRecord r;
+  const nn::MatrixD k = pretrain::pixel_ntk(critic, 0, probe.obs, probe.action);
+  r.metrics = pretrain::ntk_metrics(k);
+
+  const int n = probe.size();
+  nn::MatrixF next_action(n, agent.action_dim());
+  for (int i = 0; i < n; ++i)
+    agent.act(probe.next_obs.row(i).data(), true, next_action.row(i).data());
+  target.forward(probe.next_obs, next_action);
+  const nn::MatrixF next_q = target.q(0).cwiseMin(target.q(1));
+  critic.forward(probe.obs, probe.action);
+  const double gamma = agent.config().discount;
+  nn::VectorD delta(n);
+  for (int i = 0; i < n; ++i)
+    delta[i] = double(probe.reward(i, 0)) +
+               gamma * double(probe.not_done(i, 0)) * double(next_q(i, 0)) -
+               double(critic.q(0)(i, 0));
+  set_td_interference(r, k, delta);
   return r;
 }
 

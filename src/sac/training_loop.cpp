@@ -401,7 +401,7 @@ void TrainingLoop::resume() {
     next_ntk_ = get("next_ntk", 0, updates_ + config_.ntk_every);
     if (get("ntk_probe", 0, 1) == 1) {
       probe_.emplace();
-      probe_->read_from(st, "loop.ntk_probe.", shape_.obs_dim, shape_.action_dim);
+      probe_->read_from(st, "loop.ntk_probe.", agent_->observation_size(), shape_.action_dim);
     }
   }
   auto number = [&](const char* key) {
@@ -508,8 +508,9 @@ TrainingLoop::Request TrainingLoop::decide(const EnvStep& s) {
 void TrainingLoop::learn() {
   if (!learn_pending_) return;
   learn_pending_ = false;
-  if (monitors_ntk() && step_ >= config_.sac.num_seed_steps && updates_ >= next_ntk_ &&
-      agent_->replay_size() > 0)
+  const std::int64_t seed_steps =
+      config_.pixels ? config_.pixel.init_steps : config_.sac.num_seed_steps;
+  if (monitors_ntk() && step_ >= seed_steps && updates_ >= next_ntk_ && agent_->replay_size() > 0)
     record_ntk();
   for (std::int64_t k = agent_->updates_at(step_); k > 0; --k) {
     UpdateStats stats;
@@ -622,12 +623,12 @@ void TrainingLoop::write_train_row() {
 
 void TrainingLoop::record_ntk() {
   if (!probe_) {
-    probe_ = draw_ntk_probe(agent().replay(), config_.ntk_probe, config_.seed);
+    probe_ = agent_->draw_ntk_probe(config_.ntk_probe, config_.seed);
     if (files_)
       save_ntk_probe((fs::path(config_.out) / "ntk_probe.safetensors").string(), *probe_,
                      config_.task);
   }
-  NtkRecord r = measure_ntk(agent(), *probe_);
+  NtkRecord r = agent_->measure_ntk(*probe_);
   r.step = step_;
   r.updates = updates_;
   while (next_ntk_ <= updates_) next_ntk_ += config_.ntk_every;

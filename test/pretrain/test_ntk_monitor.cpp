@@ -1,6 +1,8 @@
 // The training loop's NTK monitor (sac/ntk_monitor.h): its rows are what `ntk_sac ntk` computes on
 // the same critic file and probe, its TD interference is the formula on naive per-sample gradients,
-// it draws a seeded probe of distinct transitions, and it changes nothing else in the run.
+// it draws a seeded probe of distinct transitions, and it changes nothing else in the run; in a
+// pixel run, its rows are the convolutional critic's NTK (pixel_ntk.h) and TD interference on the
+// critic and target of the checkpoint.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -8,10 +10,14 @@
 #include <set>
 #include <sstream>
 
+#include "../sac/tiny_pixel_run.h"
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/ntk.h"
+#include "ntk_sac/pretrain/pixel_critic.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/ntk_monitor.h"
+#include "ntk_sac/sac/pixel_agent.h"
+#include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
 #include "ntk_sac/tasks/task.h"
 
@@ -193,6 +199,72 @@ TEST(NtkMonitor, TdInterferenceIsTheFormulaOnNaivePerSampleGradients) {
   EXPECT_NEAR(r.td_interference, expected, 1e-4 * std::abs(expected) + 1e-9);
   EXPECT_NEAR(r.td_interference_ratio, expected / (diag / n), 1e-4);
   EXPECT_NEAR(r.metrics.mean_diagonal, k.diagonal().mean(), 1e-9 * k.diagonal().mean());
+}
+
+// A pixel run (tiny_pixel_run.h): each row is Q1's NTK over every parameter, encoder included, and
+// its TD interference, recomputed here on the critic and target critic read by name from the run's
+// checkpoint.
+TEST(NtkMonitor, PixelRowsAreTheConvolutionalCriticsKernelAndTdInterference) {
+  const fs::path dir = fresh_dir("pixels");
+  TrainConfig c = tiny_pixel_run(dir);
+  resolve_action_repeat(c);
+  tasks::TaskOptions options;
+  options.action_repeat = c.action_repeat;
+  auto task = tasks::make_task(c.task, options);
+  {
+    TrainingLoop loop(c, shape_of(*task, c.task, c.action_repeat, c.pixel.image_size));
+    ASSERT_TRUE(run_in_process(loop, *task));
+  }
+  const auto r = rows(dir / "ntk.csv");
+  ASSERT_EQ(r.size(), 4u);  // before the first update, at 100 and 200 updates, the last
+  EXPECT_EQ(r[0][1], 0);
+  EXPECT_EQ(r[3][1], 299);
+  const NtkProbe probe = load_ntk_probe((dir / "ntk_probe.safetensors").string());
+  ASSERT_EQ(probe.size(), 12);
+  ASSERT_EQ(probe.obs.cols(), 9 * 16 * 16);
+
+  // The checkpoint's critic and target, by their pytorch_sac_ae names, into pixel critics.
+  const nn::SafeTensors st = nn::load_safetensors((dir / "checkpoint.safetensors").string());
+  PixelSacAgent agent(1, c.pixel_agent(), c.seed);
+  agent.load(st);
+  const auto init = pretrain::load_pixel_critic<float>((dir / "critic_init.safetensors").string());
+  pretrain::PixelCritic<float> critic(init->spec()), target(init->spec());
+  for (auto [net, prefix] : {std::pair{&critic, "critic."}, std::pair{&target, "critic_target."}}) {
+    st.read_network(net->encoder(), std::string(prefix) + "encoder.");
+    st.read_network(net->head(0), std::string(prefix) + "Q1.trunk.");
+    st.read_network(net->head(1), std::string(prefix) + "Q2.trunk.");
+  }
+  const nn::MatrixD k = pretrain::pixel_ntk_naive(critic, 0, probe.obs, probe.action);
+  const pretrain::NtkMetrics m = pretrain::ntk_metrics(k);
+  const auto& last = r.back();
+  EXPECT_NEAR(last[2], m.mean_diagonal, 1e-4 * m.mean_diagonal);
+  EXPECT_NEAR(last[3], m.mean_abs_off_diagonal, 1e-4 * m.mean_abs_off_diagonal);
+  EXPECT_NEAR(last[4], m.ratio, 1e-4);
+  const int n = probe.size();
+  std::vector<double> delta(std::size_t(n), 0.0);
+  for (int i = 0; i < n; ++i) {
+    float next_action[1];
+    agent.act(probe.next_obs.row(i).data(), true, next_action);
+    target.forward(probe.next_obs.row(i), nn::MatrixF::Constant(1, 1, next_action[0]));
+    const double next_q = std::min(target.q(0)(0, 0), target.q(1)(0, 0));
+    critic.forward(probe.obs.row(i), probe.action.row(i));
+    delta[std::size_t(i)] = probe.reward(i, 0) +
+                            c.pixel_agent().discount * probe.not_done(i, 0) * next_q -
+                            critic.q(0)(0, 0);
+  }
+  double off = 0, diag = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      (a == b ? diag : off) += delta[std::size_t(a)] * delta[std::size_t(b)] * k(a, b);
+  const double expected = off / (n * (n - 1));
+  EXPECT_NEAR(last[7], expected, 1e-3 * std::abs(expected) + 1e-9);
+  EXPECT_NEAR(last[8], expected / (diag / n), 1e-3);
+  // The first row is the critic the run started from.
+  const auto m0 =
+      pretrain::ntk_metrics(pretrain::pixel_ntk_naive(*init, 0, probe.obs, probe.action));
+  EXPECT_NEAR(r[0][2], m0.mean_diagonal, 1e-4 * m0.mean_diagonal);
+  EXPECT_NE(r[0][2], last[2]);
+  fs::remove_all(dir);
 }
 
 }  // namespace

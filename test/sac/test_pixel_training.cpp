@@ -11,6 +11,7 @@
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
 #include "ntk_sac/tasks/task.h"
+#include "tiny_pixel_run.h"
 
 namespace ntk_sac::sac {
 namespace {
@@ -21,31 +22,6 @@ fs::path fresh_dir(const std::string& name) {
                        ("ntk_sac_test_pixels_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir;
-}
-
-// cartpole_balance from 16x16 frames at its PlaNet action repeat (8): episodes of 125 agent steps,
-// so 300 steps are two whole training episodes and one cut, each followed by an evaluation; the
-// updates start at step 40.
-TrainConfig tiny(const fs::path& out) {
-  TrainConfig c;
-  c.task = "cartpole_balance";
-  c.pixels = true;
-  c.steps = 300;
-  c.seed = 5;
-  c.out = out.string();
-  c.eval_every = 125;
-  c.eval_episodes = 1;
-  c.checkpoint_every = 1000;
-  c.log_every = 25;
-  c.threads = 1;
-  c.pixel.image_size = 16;
-  c.pixel.filters = 4;
-  c.pixel.feature_dim = 8;
-  c.pixel.hidden = {16};
-  c.pixel.batch_size = 8;
-  c.pixel.replay_capacity = 1000;
-  c.pixel.init_steps = 40;
-  return c;
 }
 
 std::string read(const fs::path& p) {
@@ -90,7 +66,7 @@ std::string error_of(F make) {
 // critic_init.safetensors is that critic, and it moved the agent's initial critic.
 TEST(PixelTraining, StartsFromAPixelCriticFile) {
   const fs::path dir = fresh_dir("critic_init"), plain = fresh_dir("critic_init_plain");
-  TrainConfig c = tiny(dir);
+  TrainConfig c = tiny_pixel_run(dir);
   c.steps = 20;  // before the first update
   PixelSacConfig other = c.pixel_agent();
   nn::SafeTensors start;
@@ -105,7 +81,7 @@ TEST(PixelTraining, StartsFromAPixelCriticFile) {
     ASSERT_TRUE(used.contains(name)) << name;
     EXPECT_EQ(used.tensors().at(name).bytes, tensor.bytes) << name;
   }
-  TrainConfig p = tiny(plain / "run");
+  TrainConfig p = tiny_pixel_run(plain / "run");
   p.steps = 20;
   ASSERT_TRUE(session(p));
   const auto own = nn::load_safetensors((plain / "run" / "critic_init.safetensors").string());
@@ -117,7 +93,7 @@ TEST(PixelTraining, StartsFromAPixelCriticFile) {
 
 TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   const fs::path dir = fresh_dir("run");
-  ASSERT_TRUE(session(tiny(dir)));
+  ASSERT_TRUE(session(tiny_pixel_run(dir)));
   std::istringstream eval(read(dir / "eval.csv"));
   std::string line;
   std::getline(eval, line);
@@ -150,22 +126,37 @@ TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   // Every training step stored one frame, and each episode its first.
   EXPECT_EQ(st.tensors().at("replay.frames").shape, (std::vector<std::int64_t>{303, 3, 16, 16}));
   EXPECT_FALSE(fs::exists(dir / "critic.safetensors"));  // state critic files only
-  EXPECT_FALSE(fs::exists(dir / "ntk.csv"));             // the monitor measures state critics
+  // The NTK monitor: before the first update (step 40), once 100 and 200 updates are done (before
+  // the updates of steps 101 and 201), and the final critic.
+  std::istringstream ntk(read(dir / "ntk.csv"));
+  std::getline(ntk, line);
+  EXPECT_EQ(line, kNtkHeader);
+  std::vector<std::pair<long, long>> at;
+  while (std::getline(ntk, line)) {
+    std::stringstream row(line);
+    std::string step, updates;
+    std::getline(row, step, ',');
+    std::getline(row, updates, ',');
+    at.emplace_back(std::stol(step), std::stol(updates));
+  }
+  EXPECT_EQ(at, (std::vector<std::pair<long, long>>{{40, 0}, {101, 100}, {201, 200}, {300, 299}}));
+  EXPECT_TRUE(fs::exists(dir / "ntk_probe.safetensors"));
   fs::remove_all(dir);
 }
 
 TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
   const fs::path a = fresh_dir("straight"), b = fresh_dir("resumed");
-  ASSERT_TRUE(session(tiny(a)));
+  ASSERT_TRUE(session(tiny_pixel_run(a)));
   // Mid training episode after updates began, then mid evaluation, then to the end.
   int calls = 0;
-  EXPECT_FALSE(session(tiny(b), [&](TrainingLoop&) { return ++calls == 97; }));
+  EXPECT_FALSE(session(tiny_pixel_run(b), [&](TrainingLoop&) { return ++calls == 97; }));
   int at_250 = 0;  // observations seen at step 250: the evaluation after the second episode
-  EXPECT_FALSE(session(tiny(b), [&](TrainingLoop& loop) {
+  EXPECT_FALSE(session(tiny_pixel_run(b), [&](TrainingLoop& loop) {
     return loop.step() == 250 && !loop.replaying() && ++at_250 == 60;
   }));
-  ASSERT_TRUE(session(tiny(b)));
-  for (const char* csv : {"eval.csv", "train.csv"}) EXPECT_EQ(read(a / csv), read(b / csv)) << csv;
+  ASSERT_TRUE(session(tiny_pixel_run(b)));
+  for (const char* csv : {"eval.csv", "train.csv", "ntk.csv"})
+    EXPECT_EQ(read(a / csv), read(b / csv)) << csv;
   EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
             without_wall_time(read(b / "episodes.csv")));
   const nn::SafeTensors x = nn::load_safetensors((a / "checkpoint.safetensors").string());
@@ -179,7 +170,7 @@ TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
 
 TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
   const fs::path pixel_dir = fresh_dir("bad_pixel"), state_dir = fresh_dir("bad_state");
-  TrainConfig pixel = tiny(pixel_dir);
+  TrainConfig pixel = tiny_pixel_run(pixel_dir);
   pixel.steps = 60;
   ASSERT_TRUE(session(pixel));
   TrainConfig state = pixel;
@@ -220,7 +211,7 @@ TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
 
   // Frames of another size than the settings', a critic file, a task without a preset.
   const fs::path fresh_out = fresh_dir("fresh");
-  TrainConfig fresh = tiny(fresh_out);
+  TrainConfig fresh = tiny_pixel_run(fresh_out);
   auto task = task_for(fresh);
   EXPECT_NE(error_of([&] {
               TrainingLoop loop(fresh, shape_of(*task, fresh.task, 8, 84));
@@ -233,7 +224,7 @@ TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
             }).find("state critic"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(fresh_out));
-  TrainConfig pendulum = tiny(fresh_dir("pendulum"));
+  TrainConfig pendulum = tiny_pixel_run(fresh_dir("pendulum"));
   pendulum.task = "pendulum_swingup";
   EXPECT_NE(error_of([&] {
               resolve_action_repeat(pendulum);

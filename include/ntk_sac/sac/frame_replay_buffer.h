@@ -37,6 +37,11 @@ class FrameReplayBuffer {
   std::int64_t size() const;
   std::int64_t capacity() const { return capacity_; }
   int observation_size() const { return stack_ * frame_.size(); }
+  int action_dim() const { return action_dim_; }
+  /// The k-th transition that can be sampled, oldest first (k < size(); O(frames) to find), as
+  /// sample() writes one: the stacks as floats / 255.
+  void transition(std::int64_t k, float* obs, float* action, float* reward, float* next_obs,
+                  float* not_done) const;
   std::size_t bytes_per_frame() const;
   /// The stack ending at frame number f (whose frames must be stored), as floats / 255.
   void stack_at(std::int64_t f, float* out) const;
@@ -51,6 +56,8 @@ class FrameReplayBuffer {
  private:
   std::int64_t slot(std::int64_t f) const { return f % capacity_; }
   bool sampleable(std::int64_t f) const;  // the transition from frame f
+  void copy_transition(std::int64_t f, float* obs, float* action, float* reward, float* next_obs,
+                       float* not_done) const;
   void store(const std::uint8_t* frame, std::int64_t episode_start);
 
   nn::ImageShape frame_;

@@ -12,6 +12,7 @@
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/config.h"
+#include "ntk_sac/sac/ntk_monitor.h"
 #include "ntk_sac/sac/pixel_agent.h"
 
 namespace ntk_sac::sac {
@@ -48,6 +49,12 @@ class LoopAgent {
   virtual double alpha() const = 0;
   /// Transitions that can be sampled.
   virtual std::int64_t replay_size() const = 0;
+  /// Floats per observation (an NTK probe's obs columns).
+  virtual int observation_size() const = 0;
+  /// The NTK monitor's probe drawn from the replay buffer, and Q1's NTK and TD interference on it
+  /// (ntk_monitor.h).
+  virtual NtkProbe draw_ntk_probe(int n, std::uint64_t seed) const = 0;
+  virtual NtkRecord measure_ntk(const NtkProbe& probe) = 0;
   /// The whole agent (networks, optimisers, generators; the replay buffer when `with_replay`).
   virtual void save(nn::SafeTensors& st, bool with_replay) const = 0;
   /// What save() wrote; nn::CheckpointError naming the file and what does not fit this agent
@@ -68,6 +75,9 @@ class StateLoopAgent : public LoopAgent {
   bool update(std::int64_t step, UpdateStats* stats) override;
   double alpha() const override { return agent_.alpha(); }
   std::int64_t replay_size() const override { return agent_.replay().size(); }
+  int observation_size() const override { return agent_.replay().obs_dim(); }
+  NtkProbe draw_ntk_probe(int n, std::uint64_t seed) const override;
+  NtkRecord measure_ntk(const NtkProbe& probe) override;
   void save(nn::SafeTensors& st, bool with_replay) const override;
   void load(const nn::SafeTensors& st, bool with_replay) override;
 
@@ -92,6 +102,9 @@ class PixelLoopAgent : public LoopAgent {
   bool update(std::int64_t step, UpdateStats* stats) override;
   double alpha() const override { return agent_.alpha(); }
   std::int64_t replay_size() const override;
+  int observation_size() const override { return agent_.observation_size(); }
+  NtkProbe draw_ntk_probe(int n, std::uint64_t seed) const override;
+  NtkRecord measure_ntk(const NtkProbe& probe) override;
   void save(nn::SafeTensors& st, bool with_replay) const override;
   void load(const nn::SafeTensors& st, bool with_replay) override;
 

@@ -1,12 +1,14 @@
 // The critic's NTK during training: every ntk_every updates the training loop measures the
 // empirical NTK of Q1 on a fixed probe of transitions (pretrain/ntk.h, as `ntk_sac ntk` computes
-// it) and the TD interference of Bengio, Pineau and Precup (2020, "Interference and generalization
+// it; a pixel critic's, encoder included, by pretrain/pixel_ntk.h as the pretraining does) and the
+// TD interference of Bengio, Pineau and Precup (2020, "Interference and generalization
 // in temporal difference learning"), so that a run shows whether the pretraining's structure
 // survives SAC.
 //
 // The probe: ntk_probe transitions drawn without replacement from the replay buffer, with a
 // generator of its own seeded by the run's seed, when the first update is due (after the seed
-// steps, whose actions do not depend on the critic, so that runs of one seed share it). It is
+// steps, whose actions do not depend on the critic, so that runs of one seed share it; a pixel
+// run's holds frame stacks, as floats / 255). It is
 // written to ntk_probe.safetensors (state_action, obs, action, reward, next_obs, not_done), which
 // `ntk_sac ntk --probe` reads.
 //
@@ -28,7 +30,9 @@
 namespace ntk_sac::sac {
 
 class SacAgent;
+class PixelSacAgent;
 class ReplayBuffer;
+class FrameReplayBuffer;
 
 /// One ntk.csv row.
 struct NtkRecord {
@@ -57,6 +61,7 @@ struct NtkProbe {
 /// n transitions drawn without replacement (all of them if the buffer holds fewer), in the order
 /// drawn, with a generator seeded from `seed`.
 NtkProbe draw_ntk_probe(const ReplayBuffer& replay, int n, std::uint64_t seed);
+NtkProbe draw_ntk_probe(const FrameReplayBuffer& replay, int n, std::uint64_t seed);
 
 /// Writes the probe as ntk_probe.safetensors (atomically), metadata format ntk_sac.ntk_probe.
 void save_ntk_probe(const std::string& path, const NtkProbe& probe, const std::string& task);
@@ -66,5 +71,9 @@ NtkProbe load_ntk_probe(const std::string& path);
 /// The NTK metrics (gamma 0.99, delta 0.01 as `ntk_sac ntk`) and the TD interference of the agent's
 /// Q1 on the probe, computed in double precision on copies of its networks.
 NtkRecord measure_ntk(const SacAgent& agent, const NtkProbe& probe);
+/// The same for the pixel agent's Q1 over all its parameters, encoder included, in float (as the
+/// pretraining computes a pixel critic's NTK at mu >= 1e-4), on copies of its critic and target
+/// critic; the next actions are the agent's deterministic ones.
+NtkRecord measure_ntk(PixelSacAgent& agent, const NtkProbe& probe);
 
 }  // namespace ntk_sac::sac

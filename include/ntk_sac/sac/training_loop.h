@@ -10,7 +10,8 @@
 // eval_episodes deterministic episodes (tanh(mu)), neither stored nor counted as training steps.
 // Order per training step, as pytorch_sac: choose the action, update (learn()), step the task.
 // The agent is a LoopAgent (loop_agent.h): the state agent, or with `pixels` the SAC+AE agent on
-// frames of the task's camera (no critic files, critic_init or ntk.csv for it: state critics only).
+// frames of the task's camera (its critic_init is a pixel critic file; no critic.safetensors or
+// actor.safetensors beside its checkpoints).
 //
 // The run directory (docs/sac.md):
 //   config.yaml              every setting (sac/settings.h), each with its help
@@ -143,7 +144,7 @@ class TrainingLoop {
   void keep_observation(const EnvStep& s);
   bool same_observation(const EnvStep& s, const std::vector<float>& kept) const;
   /// The NTK monitor measures state critics only.
-  bool monitors_ntk() const { return config_.ntk_every > 0 && !config_.pixels; }
+  bool monitors_ntk() const { return config_.ntk_every > 0; }
   std::vector<const char*> checkpoint_files() const;
   void check_run_directory(bool has_checkpoint);
   void start_fresh();
