@@ -6,7 +6,8 @@
 # size tried, it shrinks the kernel (mean diagonal 219 -> 26) towards a constant one (ratio 0.90 ->
 # 0.99) rather than strengthening its diagonal. 10 random episodes (1250 transitions), 10 epochs.
 # 12500 agent steps at action repeat 8 are 100k environment steps; 2 seeds (the issue's minimum,
-# the paper: 5). Checkpoints every 1250 steps so that a run cut off resumes with little lost.
+# the paper: 5). Checkpoints every 1250 steps so that a run cut off resumes with little lost; the
+# NTK of Q1 (encoder included) on a probe of 64 frame stacks every 1250 updates.
 name: fig3_cartpole_swingup
 tasks: [cartpole_swingup]
 seeds: 2
@@ -17,6 +18,7 @@ settings:
   eval_episodes: 10
   log_every: 250
   checkpoint_every: 1250
+  ntk_every: 1250
 baseline: sac_ae
 thresholds: {cartpole_swingup: 300}
 conditions:

@@ -2,7 +2,8 @@
 # defaults, from its random initialisation and with its whole critic pretrained by Algorithm 1 at
 # the paper's pixel values (mu 1e-4, a = b = 1) and the step size chosen on cartpole_swingup (the
 # paper uses one set of pretraining values for every pixel task; not scanned on this task).
-# 25000 agent steps at action repeat 4 (PlaNet's) are 100k environment steps; 2 seeds.
+# 25000 agent steps at action repeat 4 (PlaNet's) are 100k environment steps; 2 seeds; the NTK
+# monitored every 1250 updates.
 name: fig3_cheetah_run
 tasks: [cheetah_run]
 seeds: 2
@@ -13,6 +14,7 @@ settings:
   eval_episodes: 10
   log_every: 500
   checkpoint_every: 1250
+  ntk_every: 1250
 baseline: sac_ae
 conditions:
   sac_ae: {}
