@@ -49,8 +49,8 @@ class PixelNode(Node):
         return (SacAe(shape, info.action_dim, self.settings, self.seed_steps, self.seed),
                 Replay(shape, info.action_dim, self.steps, np.uint8))
 
-    def learn(self):
-        self.agent.update(*self.buf.sample(self.batch_size), self.step)
+    def learn(self, step):
+        self.agent.update(*self.buf.sample(self.batch_size), step)
 
     def on_obs(self, msg):
         with self.lock:

@@ -201,6 +201,7 @@ class Node:
             if not self.finished:
                 self.reset_simulator()
             return
+        updates, step = 0, self.step
         if self.evaluating:
             action = self.agent.act(obs, True)
         else:
@@ -208,17 +209,20 @@ class Node:
                 action = np.random.uniform(-1, 1, self.act_dim).astype(np.float32)
             else:
                 action = self.agent.act(obs, False)
-                for _ in range(self.agent.updates_at(self.step)):
-                    self.learn()
+                updates = self.agent.updates_at(self.step)
             self.prev = (obs, action)
             self.step += 1
         self.answered = (msg.episode, msg.step)
         self.last_action = Action(episode=msg.episode, step=msg.step, action=action.tolist())
+        # The action is chosen before the updates (pytorch_sac's order); published first, the
+        # simulator steps while the agent learns.
         self.pub.publish(self.last_action)
+        for _ in range(updates):
+            self.learn(step)
 
-    def learn(self):
-        """One update at the current training step."""
-        self.agent.update(self.buf, self.step)
+    def learn(self, step):
+        """One update at training step `step`."""
+        self.agent.update(self.buf, step)
 
     def reset_simulator(self):
         rospy.wait_for_service("reset", timeout=30)
