@@ -1,0 +1,5 @@
+id: walker_run/relu/seed3
+task: walker_run
+condition: relu
+seed: 3
+pretraining: "none"

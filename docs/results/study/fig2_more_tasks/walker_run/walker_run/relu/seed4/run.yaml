@@ -1,0 +1,5 @@
+id: walker_run/relu/seed4
+task: walker_run
+condition: relu
+seed: 4
+pretraining: "none"

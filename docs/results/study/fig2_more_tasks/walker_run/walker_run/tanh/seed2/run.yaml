@@ -1,0 +1,5 @@
+id: walker_run/tanh/seed2
+task: walker_run
+condition: tanh
+seed: 2
+pretraining: "none"
