@@ -21,7 +21,7 @@
   <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
   <arg name="threads" default="2" doc="torch threads"/>
   <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference_pixels"
-       doc="output directory (eval.csv); relative: from the directory roslaunch was started in"/>
+       doc="output directory (eval.csv, resume.pt, replay/; a run there is resumed); relative: from the directory roslaunch was started in"/>
   <!-- Nodes run with cwd ROS_HOME: a relative out is made absolute here against $PWD (the
        directory roslaunch was started in, as the shell sets it), ~/ against $HOME. -->
   <arg name="dir" doc="out made absolute (not settable)"

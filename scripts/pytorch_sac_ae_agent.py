@@ -44,6 +44,10 @@ class PixelNode(Node):
         super().__init__()
         rospy.Subscriber("camera/image_raw", Image, self.on_image, queue_size=10, tcp_nodelay=True)
 
+    def run_settings(self):
+        return dict(super().run_settings(), image_size=self.image_size,
+                    frame_stack=self.frame_stack, **self.settings)
+
     def make_agent(self, info):
         shape = (3 * self.frame_stack, self.image_size, self.image_size)
         return (SacAe(shape, info.action_dim, self.settings, self.seed_steps, self.seed),

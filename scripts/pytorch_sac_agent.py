@@ -11,7 +11,10 @@ that ntk_sac misses is a property of the settings, not of ntk_sac's SAC.
   roslaunch ntk_sac pytorch_reference.launch task:=cartpole_balance steps:=30000 seed:=1 \
       out:=/tmp/torch_balance_s1
 Writes OUT/eval.csv with the columns of `ntk_sac train` (step, mean_return, return_1..E).
-Needs Debian's python3-torch and python3-rospy.
+After each evaluation the whole learner is saved in OUT (resume.pt: networks, optimisers, counters,
+generator states; replay/: the transitions since the previous save); started again on the same
+OUT, the agent goes on from there (the simulator starts a new episode, so later episodes start
+from other states than an uninterrupted run's). Needs Debian's python3-torch and python3-rospy.
 """
 import math
 import os
@@ -111,6 +114,28 @@ class Sac:
                         pt.mul_(1 - self.tau).add_(self.tau * p)
 
 
+def learner_state(learner):
+    """Every module, optimiser and tensor of a learner (Sac, SacAe), by attribute name."""
+    state = {}
+    for name, value in vars(learner).items():
+        if isinstance(value, (torch.nn.Module, torch.optim.Optimizer)):
+            state[name] = value.state_dict()
+        elif isinstance(value, torch.Tensor):
+            state[name] = value.detach().clone()
+    return state
+
+
+def load_learner_state(learner, state):
+    """The inverse of learner_state, in place: tied and optimised tensors stay the same objects."""
+    for name, value in state.items():
+        mine = getattr(learner, name)
+        if isinstance(mine, torch.Tensor):
+            with torch.no_grad():
+                mine.copy_(value)
+        else:
+            mine.load_state_dict(value)
+
+
 class Replay:
     """Transitions; observations of shape obs_shape as obs_type (pixels: frame stacks as bytes,
     as pytorch_sac_ae's buffer keeps them)."""
@@ -133,6 +158,19 @@ class Replay:
         self.obs[i], self.act[i], self.rew[i], self.nxt[i] = o, a, r, o2
         self.size += 1
 
+    def save(self, path, begin):
+        """Transitions [begin, size) to the .npz file `path`."""
+        part = slice(begin, self.size)
+        np.savez(path, obs=self.obs[part], nxt=self.nxt[part], act=self.act[part], rew=self.rew[part])
+
+    def load(self, path):
+        """Appends the transitions of a file that `save` wrote."""
+        with np.load(path) as part:
+            n = len(part["act"])
+            for key in ("obs", "nxt", "act", "rew"):
+                getattr(self, key)[self.size:self.size + n] = part[key]
+            self.size += n
+
 
 class Node:
     def __init__(self):
@@ -146,10 +184,7 @@ class Node:
         self.out = rospy.get_param("~out", "/tmp/pytorch_sac")
         torch.set_num_threads(rospy.get_param("~threads", 1))
         np.random.seed(self.seed)
-        os.makedirs(self.out, exist_ok=True)
-        self.csv = open(os.path.join(self.out, "eval.csv"), "w")
-        self.csv.write("step,mean_return," +
-                       ",".join("return_%d" % (e + 1) for e in range(self.eval_episodes)) + "\n")
+        os.makedirs(os.path.join(self.out, "replay"), exist_ok=True)
         self.agent = self.buf = None
         self.step = 0          # training steps taken
         self.prev = None       # (obs, action) awaiting its reward and next observation
@@ -158,20 +193,102 @@ class Node:
         self.next_eval = self.eval_every  # evaluate after the episode in which step passes it
         self.answered, self.last_action = None, None  # the last observation answered, and how
         self.finished = False
-        self.start = time.time()
+        self.start, self.elapsed_before = time.time(), 0.0  # wall time, and that of earlier runs
+        self.resume_file = os.path.join(self.out, "resume.pt")
+        self.saved = torch.load(self.resume_file) if os.path.exists(self.resume_file) else None
+        self.csv = None  # eval.csv, opened once the simulator's task is known
         self.pub = rospy.Publisher("action", Action, queue_size=10)
         rospy.Subscriber("task_info", TaskInfo, self.on_info, queue_size=1)
         rospy.Subscriber("observation", Observation, self.on_obs, queue_size=10, tcp_nodelay=True)
+
+    def run_settings(self):
+        """What a resumed run must share with the run it continues (steps may grow)."""
+        return {"seed": self.seed, "num_seed_steps": self.seed_steps, "hidden": self.hidden,
+                "batch": self.batch_size, "eval_every": self.eval_every,
+                "eval_episodes": self.eval_episodes}
 
     def make_agent(self, info):
         """The learner and its replay buffer for the simulator's task."""
         return (Sac(info.obs_dim, info.action_dim, self.hidden, self.batch_size, self.seed),
                 Replay((info.obs_dim,), info.action_dim, self.steps))
 
+    def open_csv(self):
+        """eval.csv: new, or on resume its rows up to the saved step (later ones are redone)."""
+        path = os.path.join(self.out, "eval.csv")
+        header = "step,mean_return," + ",".join(
+            "return_%d" % (e + 1) for e in range(self.eval_episodes)) + "\n"
+        rows = []
+        if self.saved is not None and os.path.exists(path):
+            rows = [r for r in open(path).readlines()[1:] if int(r.split(",")[0]) <= self.saved["step"]]
+        self.csv = open(path, "w")
+        self.csv.write(header + "".join(rows))
+        self.csv.flush()
+
     def on_info(self, msg):
         if self.agent is None:
-            self.agent, self.buf = self.make_agent(msg)
             self.act_dim = msg.action_dim
+            task = {"task": msg.task, "obs_dim": msg.obs_dim, "action_dim": msg.action_dim}
+            if self.saved is not None:
+                theirs = dict(self.saved["settings"], **self.saved["task"])
+                ours = dict(self.run_settings(), **task)
+                differ = sorted(k for k in ours if theirs.get(k) != ours[k])
+                if differ:
+                    rospy.logfatal("pytorch_sac_agent: %s holds a run with other %s (%s, here %s): "
+                                   "use another out", self.resume_file, ", ".join(differ),
+                                   [theirs.get(k) for k in differ], [ours[k] for k in differ])
+                    self.finish("a different run in out")
+                    return
+            self.task = task
+            self.open_csv()
+            self.agent, self.buf = self.make_agent(msg)
+            if self.saved is not None:
+                self.resume(self.saved)
+
+    def resume(self, saved):
+        if saved["step"] >= self.steps:
+            rospy.loginfo("pytorch_sac_agent: %s is a finished run of %d steps", self.out, saved["step"])
+            self.finish("done")
+            return
+        load_learner_state(self.agent, saved["learner"])
+        try:
+            for part in saved["replay_parts"]:
+                self.buf.load(os.path.join(self.out, "replay", part))
+        except (OSError, ValueError, KeyError) as e:
+            rospy.logfatal("pytorch_sac_agent: the replay of %s cannot be read (%s): the run "
+                           "cannot be resumed (use another out)", self.resume_file, e)
+            self.finish("an unreadable replay")
+            return
+        if self.buf.size != saved["replay_size"]:
+            rospy.logfatal("pytorch_sac_agent: %s/replay holds %d transitions, resume.pt %d: "
+                           "the run cannot be resumed (use another out)", self.out, self.buf.size,
+                           saved["replay_size"])
+            self.finish("a cut replay")
+            return
+        self.step, self.next_eval = saved["step"], saved["next_eval"]
+        self.elapsed_before = saved["elapsed"]
+        torch.set_rng_state(saved["torch_rng"])
+        np.random.set_state(saved["numpy_rng"])
+        rospy.loginfo("pytorch_sac_agent: resumed at step %d from %s (%d transitions)", self.step,
+                      self.resume_file, self.buf.size)
+
+    def save(self):
+        """The learner after an evaluation; the replay since the last save as one more part."""
+        before = self.saved["replay_size"] if self.saved is not None else 0
+        parts = self.saved["replay_parts"] if self.saved is not None else []
+        if self.buf.size > before:
+            parts = parts + ["%09d.npz" % before]
+            self.buf.save(os.path.join(self.out, "replay", parts[-1]), before)
+        self.saved = {"learner": learner_state(self.agent), "step": self.step,
+                      "next_eval": self.next_eval, "replay_size": self.buf.size,
+                      "replay_parts": parts,
+                      "elapsed": self.elapsed(), "torch_rng": torch.get_rng_state(),
+                      "numpy_rng": np.random.get_state(), "settings": self.run_settings(),
+                      "task": self.task}
+        torch.save(self.saved, self.resume_file + ".tmp")
+        os.replace(self.resume_file + ".tmp", self.resume_file)
+
+    def elapsed(self):
+        return self.elapsed_before + time.time() - self.start
 
     def on_obs(self, msg):
         if self.agent is not None and not self.finished and not self.resend(msg):
@@ -233,7 +350,8 @@ class Node:
 
     def finish(self, why):
         self.finished = True
-        self.csv.close()
+        if self.csv is not None:
+            self.csv.close()
         rospy.signal_shutdown(why)
 
     def episode_end(self):
@@ -246,8 +364,9 @@ class Node:
                 self.csv.write("%d,%.4f,%s\n" % (self.step, np.mean(r), ",".join("%.4f" % x for x in r)))
                 self.csv.flush()
                 rospy.loginfo("pytorch_sac_agent: step %d eval %.1f (%.0f s)", self.step, np.mean(r),
-                              time.time() - self.start)
+                              self.elapsed())
                 self.eval_returns = []
+                self.save()
                 if self.step >= self.steps:
                     self.finish("done")
         elif self.step >= self.next_eval or self.step >= self.steps:

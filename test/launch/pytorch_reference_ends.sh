@@ -3,9 +3,12 @@
 # pytorch_reference.launch` (state) or `pytorch_reference_pixels.launch` (pixels: the camera's
 # 16x16 frames at action repeat 8, tiny networks) with a step budget that ends inside an episode
 # ends by itself, with the evaluations after the episodes in which the step count passed a
-# multiple of eval_every and at the end, as `ntk_sac train` writes them. State: 1500 steps in
-# episodes of 1000, evaluations at 1000 and 1500; pixels: 300 steps in episodes of 125, at 125,
-# 250 and 300. Skipped (exit 77) when PyTorch (python3-torch) is not installed.
+# multiple of eval_every and at the end, as `ntk_sac train` writes them. It runs twice on the same
+# out: a first launch stops at a shorter budget, and the second resumes from the learner saved
+# after its last evaluation (check_learner_state.py first checks that a saved learner restores it
+# exactly). State: 1000 then 1500 steps in episodes of 1000, evaluations at 1000
+# and 1500; pixels: 250 then 300 steps in episodes of 125, at 125, 250 and 300. Skipped (exit 77)
+# when PyTorch (python3-torch) is not installed.
 # Usage: pytorch_reference_ends.sh DEVEL_PREFIX [state|pixels]
 set -eo pipefail
 devel=$1
@@ -28,24 +31,30 @@ export ROS_MASTER_URI=http://localhost:$port
 
 cd "$work"
 start=$(date +%s)
-status=0
 if [ "$mode" = pixels ]; then
   launch=(pytorch_reference_pixels.launch action_repeat:=8 image_size:=16 feature_dim:=8
-    steps:=300 num_seed_steps:=100 eval_every:=125 hidden:='[16]' batch:=8 threads:=1)
-  evaluations=125,250,300
+    num_seed_steps:=100 eval_every:=125 hidden:='[16]' batch:=8 threads:=1)
+  first=250 steps=300 evaluations=125,250,300
 else
-  launch=(pytorch_reference.launch steps:=1500 num_seed_steps:=1000 eval_every:=1000
-    hidden:='[16, 16]' batch:=16)
-  evaluations=1000,1500
+  launch=(pytorch_reference.launch num_seed_steps:=1000 eval_every:=1000 hidden:='[16, 16]'
+    batch:=16)
+  first=1000 steps=1500 evaluations=1000,1500
 fi
-timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac "${launch[@]}" task:=cartpole_balance \
-  eval_episodes:=1 out:=out >"$work/launch.log" 2>&1 || status=$?
-elapsed=$(($(date +%s) - start))
 failures=0
 fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
-if [ $status -eq 124 ] || [ $status -eq 137 ]; then
-  fail "${launch[0]} did not end by itself within 240 s"
-fi
+/usr/bin/python3 "$(dirname "$0")/check_learner_state.py" "$(dirname "$0")/../../scripts" "$mode" ||
+  fail "the saved learner does not restore it exactly"
+for budget in $first $steps; do
+  status=0
+  timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac "${launch[@]}" steps:=$budget \
+    task:=cartpole_balance eval_episodes:=1 out:=out >"$work/launch_$budget.log" 2>&1 || status=$?
+  if [ $status -eq 124 ] || [ $status -eq 137 ]; then
+    fail "${launch[0]} steps:=$budget did not end by itself within 240 s"
+  fi
+done
+elapsed=$(($(date +%s) - start))
+grep -q "resumed at step $first " "$work/launch_$steps.log" ||
+  fail "the second launch did not resume at step $first"
 /usr/bin/python3 - "$work/out/eval.csv" "$evaluations" <<'PY' || fail "eval.csv is not the evaluations at steps $evaluations"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
@@ -55,7 +64,7 @@ sys.exit(0 if [r["step"] for r in rows] == sys.argv[2].split(",")
 PY
 if [ $failures -ne 0 ]; then
   echo "--- roslaunch exit $status after ${elapsed}s, the end of its output:"
-  tail -n 40 "$work/launch.log"
+  tail -n 40 "$work/launch_$first.log" "$work/launch_$steps.log"
   exit 1
 fi
-echo "${launch[0]} ended by itself in ${elapsed}s with evaluations at $evaluations (roslaunch exit $status)"
+echo "${launch[0]} ended by itself twice, resumed at step $first, in ${elapsed}s with evaluations at $evaluations (roslaunch exit $status)"
