@@ -46,7 +46,7 @@ fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
   fail "the saved learner does not restore it exactly"
 for budget in $first $steps; do
   status=0
-  timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac "${launch[@]}" steps:=$budget \
+  timeout -s INT -k 20 240 roslaunch -p "$port" ntk_sac "${launch[@]}" steps:="$budget" \
     task:=cartpole_balance eval_episodes:=1 out:=out >"$work/launch_$budget.log" 2>&1 || status=$?
   if [ $status -eq 124 ] || [ $status -eq 137 ]; then
     fail "${launch[0]} steps:=$budget did not end by itself within 240 s"
