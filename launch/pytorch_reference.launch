@@ -14,6 +14,7 @@
   <arg name="batch" default="256" doc="transitions per SAC update"/>
   <arg name="eval_every" default="5000" doc="evaluate every this many training steps"/>
   <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
+  <arg name="progress_seconds" default="60" doc="seconds between progress lines (step, updates/s); 0: none"/>
   <arg name="threads" default="1" doc="torch threads"/>
   <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference"
        doc="output directory (eval.csv, resume.pt, replay/; a run there is resumed); relative: from the directory roslaunch was started in"/>
@@ -37,6 +38,7 @@
     <param name="eval_every" value="$(arg eval_every)"/>
     <param name="eval_episodes" value="$(arg eval_episodes)"/>
     <param name="threads" value="$(arg threads)"/>
+    <param name="progress_seconds" value="$(arg progress_seconds)"/>
     <param name="out" value="$(arg dir)"/>
   </node>
 </launch>

@@ -19,6 +19,7 @@
   <arg name="batch" default="128" doc="transitions per update"/>
   <arg name="eval_every" default="1250" doc="evaluate after the episode in which the step count passes a multiple of this"/>
   <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
+  <arg name="progress_seconds" default="60" doc="seconds between progress lines (step, updates/s); 0: none"/>
   <arg name="threads" default="2" doc="torch threads"/>
   <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference_pixels"
        doc="output directory (eval.csv, resume.pt, replay/; a run there is resumed); relative: from the directory roslaunch was started in"/>
@@ -48,6 +49,7 @@
     <param name="eval_every" value="$(arg eval_every)"/>
     <param name="eval_episodes" value="$(arg eval_episodes)"/>
     <param name="threads" value="$(arg threads)"/>
+    <param name="progress_seconds" value="$(arg progress_seconds)"/>
     <param name="out" value="$(arg dir)"/>
   </node>
 </launch>

@@ -182,6 +182,7 @@ class Node:
         self.batch_size = rospy.get_param("~batch", 256)
         self.seed = rospy.get_param("~seed", 1)
         self.out = rospy.get_param("~out", "/tmp/pytorch_sac")
+        self.progress_seconds = rospy.get_param("~progress_seconds", 60.0)
         torch.set_num_threads(rospy.get_param("~threads", 1))
         np.random.seed(self.seed)
         os.makedirs(os.path.join(self.out, "replay"), exist_ok=True)
@@ -194,6 +195,7 @@ class Node:
         self.answered, self.last_action = None, None  # the last observation answered, and how
         self.finished = False
         self.start, self.elapsed_before = time.time(), 0.0  # wall time, and that of earlier runs
+        self.last_progress, self.updates = self.start, 0  # the last progress line; updates since
         self.resume_file = os.path.join(self.out, "resume.pt")
         self.saved = torch.load(self.resume_file) if os.path.exists(self.resume_file) else None
         self.csv = None  # eval.csv, opened once the simulator's task is known
@@ -336,6 +338,19 @@ class Node:
         self.pub.publish(self.last_action)
         for _ in range(updates):
             self.learn(step)
+            self.updates += 1
+            self.progress()
+        self.progress()
+
+    def progress(self):
+        """A line every progress_seconds: where the run is and how fast it updates."""
+        now = time.time()
+        if self.progress_seconds <= 0 or now - self.last_progress < self.progress_seconds:
+            return
+        rospy.loginfo("pytorch_sac_agent: step %d of %d%s, %.2f updates/s (%.0f s)", self.step,
+                      self.steps, " (evaluating)" if self.evaluating else "",
+                      self.updates / (now - self.last_progress), self.elapsed())
+        self.last_progress, self.updates = now, 0
 
     def learn(self, step):
         """One update at training step `step`."""
