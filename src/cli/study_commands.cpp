@@ -463,7 +463,7 @@ int report(const std::string& dir) {
      << "(10000 resamples). Final: the last evaluation all seeds reached; AUC: the mean return "
      << "over training (area under the evaluation curve / steps); steps to threshold: over the "
      << "seeds that reached it; differences: paired by seed, condition minus " << s.baseline
-     << ".\n";
+     << ". Steps are environment steps (a pixel run's agent steps times its action repeat).\n";
   std::size_t missing = 0;
   for (const std::string& task : s.tasks) {
     std::map<std::string, std::map<std::uint64_t, study::Curve>> by_condition;
@@ -476,10 +476,18 @@ int report(const std::string& dir) {
         ++missing;
         continue;
       }
+      // Environment steps on every axis: a pixel run's step is a frame of action_repeat controls.
+      sac::TrainConfig resolved = r.config;
+      sac::resolve_action_repeat(resolved);
       study::Curve c = study::read_eval_csv(eval.string());
+      for (auto& step : c.steps) step *= resolved.action_repeat;
       if (!c.steps.empty()) by_condition[r.condition][r.seed] = std::move(c);
       const fs::path ntk = fs::path(r.config.out) / "ntk.csv";
-      if (fs::exists(ntk)) ntk_by_condition[r.condition][r.seed] = read_ntk_csv(ntk);
+      if (fs::exists(ntk)) {
+        NtkCurve n = read_ntk_csv(ntk);
+        for (auto& step : n.steps) step *= resolved.action_repeat;
+        ntk_by_condition[r.condition][r.seed] = std::move(n);
+      }
     }
     // Threshold: the study's, else half the best final mean over conditions.
     std::map<std::string, double> final_mean;

@@ -46,5 +46,9 @@ if "$bin" study report "$tmp/s" >"$tmp/report.log" 2>&1 &&
   grep -q "^cartpole_swingup,sac_ae_pretrained," "$tmp/s/report/summary.csv" &&
   grep -q "^cartpole_swingup,sac_ae," "$tmp/s/report/summary.csv"; then
   pass "report with both conditions"; else fail "study report"; cat "$tmp/report.log" >&2; fi
+# 60 agent steps at action repeat 8: the report's steps are the 480 environment steps.
+grep -q "^cartpole_swingup,sac_ae,480," "$tmp/s/report/curves.csv" &&
+  pass "curves in environment steps (agent steps x action repeat)" ||
+  fail "curves.csv steps: $(cut -d, -f1-3 "$tmp/s/report/curves.csv" | tr '\n' ' ')"
 
 checks_end
