@@ -4,8 +4,12 @@ of every condition, mean over seeds with its 95% bootstrap confidence band, and 
 tasks side by side; per task with NTK monitoring (ntk_curves.csv), the critic's NTK ratio and TD
 interference against training steps.
 
-Usage: plot_study.py REPORT_DIR
-  reads curves.csv and ntk_curves.csv, writes <task>.png, curves_grid.png and <task>_ntk.png"""
+Usage: plot_study.py REPORT_DIR [--reference TASK LABEL EVAL_CSV ACTION_REPEAT]...
+  reads curves.csv and ntk_curves.csv, writes <task>.png, curves_grid.png and <task>_ntk.png.
+  --reference adds to TASK's plots the single run of another learner (e.g. the PyTorch reference
+  agent's eval.csv, ntk_sac train's columns), dashed: its steps times ACTION_REPEAT are
+  environment steps, as the report's."""
+import argparse
 import csv
 import math
 import sys
@@ -28,7 +32,16 @@ def read_curves(path):
     return curves
 
 
-def draw(ax, task, conditions):
+def read_reference(path, action_repeat):
+    """(environment step, mean return) of one run's eval.csv."""
+    with open(path, newline="") as f:
+        return [(int(r["step"]) * action_repeat, float(r["mean_return"])) for r in csv.DictReader(f)]
+
+
+def draw(ax, task, conditions, references=()):
+    for label, rows in references:
+        ax.plot([r[0] / 1000 for r in rows], [r[1] for r in rows], color="black", linestyle="--",
+                marker=".", label=f"{label} (1 run)")
     for index, (condition, rows) in enumerate(conditions.items()):
         rows.sort()
         steps = [r[0] / 1000 for r in rows]
@@ -87,15 +100,28 @@ def plot_ntk(out, task, metrics, colours):
 
 
 def main():
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
-    out = Path(sys.argv[1])
+    parser = argparse.ArgumentParser(usage=__doc__.split("Usage: ")[1].split("\n")[0])
+    parser.add_argument("report_dir")
+    parser.add_argument("--reference", nargs=4, action="append", default=[],
+                        metavar=("TASK", "LABEL", "EVAL_CSV", "ACTION_REPEAT"))
+    args = parser.parse_args()
+    out = Path(args.report_dir)
     curves = read_curves(out / "curves.csv")
     if not curves:
         sys.exit(f"plot_study.py: {out / 'curves.csv'} holds no curves yet")
+    references = defaultdict(list)
+    for task, label, path, repeat in args.reference:
+        if task not in curves:
+            sys.exit(f"plot_study.py: --reference for task {task}, which the report does not have "
+                     f"({', '.join(curves)})")
+        try:
+            references[task].append((label, read_reference(path, int(repeat))))
+        except (OSError, KeyError, ValueError) as e:
+            sys.exit(f"plot_study.py: --reference {path}: not an eval.csv with step and "
+                     f"mean_return columns, or ACTION_REPEAT {repeat!r} not a whole number ({e})")
     for task, conditions in curves.items():
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
-        draw(ax, task, conditions)
+        draw(ax, task, conditions, references[task])
         ax.set_title(f"{task}: mean and 95% bootstrap CI over seeds")
         fig.tight_layout()
         fig.savefig(out / f"{task}.png", dpi=120)
@@ -104,7 +130,7 @@ def main():
     rows = math.ceil(len(curves) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 4.0 * rows), squeeze=False)
     for ax, (task, conditions) in zip(axes.flat, curves.items()):
-        draw(ax, task, conditions)
+        draw(ax, task, conditions, references[task])
     for ax in list(axes.flat)[len(curves):]:
         ax.axis("off")
     fig.suptitle("Learning curves: mean and 95% bootstrap CI over seeds")
