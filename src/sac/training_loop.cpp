@@ -242,6 +242,8 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
   } else {
     start_fresh();
   }
+  last_progress_step_ = step_;  // rates count this session's steps and updates only
+  last_progress_updates_ = updates_;
 }
 
 TrainingLoop::~TrainingLoop() = default;
@@ -526,6 +528,7 @@ void TrainingLoop::learn() {
       stat_sums_[5] += stats.entropy;
       ++actor_stat_count_;
     }
+    print_progress(false);  // pixel SAC+AE's first step is init_steps updates: minutes
   }
   ++step_;
 }
@@ -723,20 +726,25 @@ void TrainingLoop::print_progress(bool force) {
   const double since = std::chrono::duration<double>(now - last_progress_).count();
   if (!force && since < config_.progress_seconds) return;
   const double rate = since > 0 ? double(step_ - last_progress_step_) / since : 0;
-  const double eta = rate > 0 ? double(config_.steps - step_) / rate : 0;
-  char buf[256], eval[64] = "none yet";
+  const double update_rate = since > 0 ? double(updates_ - last_progress_updates_) / since : 0;
+  char buf[320], eval[64] = "none yet", eta[32] = "unknown";
   if (last_eval_)
     std::snprintf(eval, sizeof eval, "%.1f @ %lld", last_eval_->mean(),
                   static_cast<long long>(last_eval_->step));
+  if (rate > 0) {
+    const int left = int(double(config_.steps - step_) / rate);
+    std::snprintf(eta, sizeof eta, "%dh%02dm%02ds", left / 3600, left / 60 % 60, left % 60);
+  }
   std::snprintf(buf, sizeof buf,
-                "step %lld/%lld  %.0f steps/s  episodes %lld (last return %.1f)  eval %s  ETA "
-                "%dh%02dm%02ds",
+                "step %lld/%lld  %.3g steps/s  updates %lld (%.3g/s)  episodes %lld (last return "
+                "%.1f)  eval %s  ETA %s",
                 static_cast<long long>(step_), static_cast<long long>(config_.steps), rate,
-                static_cast<long long>(train_episodes_), last_train_return_, eval, int(eta) / 3600,
-                int(eta) / 60 % 60, int(eta) % 60);
+                static_cast<long long>(updates_), update_rate,
+                static_cast<long long>(train_episodes_), last_train_return_, eval, eta);
   *progress_ << buf << std::endl;
   last_progress_ = now;
   last_progress_step_ = step_;
+  last_progress_updates_ = updates_;
 }
 
 TaskShape shape_of(const tasks::Task& task, const std::string& name, int action_repeat,

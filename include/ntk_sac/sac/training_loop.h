@@ -201,7 +201,7 @@ class TrainingLoop {
   std::optional<EvalRecord> last_eval_;
   std::ofstream eval_csv_, train_csv_, episodes_csv_, ntk_csv_;
   std::chrono::steady_clock::time_point session_start_, last_progress_, last_row_time_;
-  std::int64_t last_progress_step_ = 0, last_row_step_ = 0;
+  std::int64_t last_progress_step_ = 0, last_progress_updates_ = 0, last_row_step_ = 0;
 };
 
 /// The loop's task: `config.task` with its action repeat (and for a pixel run the frames'
