@@ -303,7 +303,7 @@ int run_all(const study::StudyFile& s, const std::string& file, const std::strin
     const double elapsed = std::chrono::duration<double>(now - started).count();
     const double rate = elapsed > 0 ? double(steps - at_start) / elapsed : 0;
     std::printf(
-        "runs %zu/%zu done, %zu running, %zu failed; steps %lld/%lld (%.1f%%), %.0f steps/s, "
+        "runs %zu/%zu done, %zu running, %zu failed; steps %lld/%lld (%.1f%%), %.3g steps/s, "
         "ETA %s\n",
         done, runs.size(), running.size(), failed, static_cast<long long>(steps),
         static_cast<long long>(total), 100.0 * double(steps) / double(total), rate,
