@@ -21,6 +21,7 @@
   <arg name="eval_episodes" default="10" doc="deterministic episodes per evaluation"/>
   <arg name="progress_seconds" default="60" doc="seconds between progress lines (step, updates/s); 0: none"/>
   <arg name="threads" default="2" doc="torch threads"/>
+  <arg name="resend_period" default="10" doc="sim_node's wait in wall seconds before it resends an unanswered observation (also the first, sent before the agent listens): SAC+AE takes seconds a step on a CPU, and at sim.yaml's 1 s nearly every observation would be resent and the resend answered with a stale action"/>
   <arg name="out" default="$(optenv ROS_HOME /tmp)/ntk_sac/pytorch_reference_pixels"
        doc="output directory (eval.csv, resume.pt, replay/; a run there is resumed); relative: from the directory roslaunch was started in"/>
   <!-- Nodes run with cwd ROS_HOME: a relative out is made absolute here against $PWD (the
@@ -36,6 +37,7 @@
     <param name="image_width" value="$(arg image_size)"/>
     <param name="image_height" value="$(arg image_size)"/>
     <param name="publish_tf" value="false"/>
+    <param name="resend_period" value="$(arg resend_period)"/>
   </node>
   <node pkg="ntk_sac" type="pytorch_sac_ae_agent.py" name="agent" output="screen" required="true">
     <param name="seed" value="$(arg seed)"/>

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # ctests `pytorch_reference_ends` and `pytorch_reference_pixels_ends`: `roslaunch ntk_sac
 # pytorch_reference.launch` (state) or `pytorch_reference_pixels.launch` (pixels: the camera's
-# 16x16 frames at action repeat 8, tiny networks) with a step budget that ends inside an episode
-# ends by itself, with the evaluations after the episodes in which the step count passed a
+# 16x16 frames at action repeat 8, tiny networks, sim.yaml's 1 s resend period) with a step
+# budget that ends inside an episode ends by itself, with the evaluations after the episodes in which the step count passed a
 # multiple of eval_every and at the end, as `ntk_sac train` writes them. It runs twice on the same
 # out: a first launch stops at a shorter budget, and the second resumes from the learner saved
 # after its last evaluation (check_learner_state.py first checks that a saved learner restores it
@@ -33,7 +33,7 @@ cd "$work"
 start=$(date +%s)
 if [ "$mode" = pixels ]; then
   launch=(pytorch_reference_pixels.launch action_repeat:=8 image_size:=16 feature_dim:=8
-    num_seed_steps:=100 eval_every:=125 hidden:='[16]' batch:=8 threads:=1)
+    num_seed_steps:=100 eval_every:=125 hidden:='[16]' batch:=8 threads:=1 resend_period:=1)
   first=250 steps=300 evaluations=125,250,300
 else
   launch=(pytorch_reference.launch num_seed_steps:=1000 eval_every:=1000 hidden:='[16, 16]'
