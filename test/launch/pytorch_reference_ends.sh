@@ -2,13 +2,13 @@
 # ctests `pytorch_reference_ends` and `pytorch_reference_pixels_ends`: `roslaunch ntk_sac
 # pytorch_reference.launch` (state) or `pytorch_reference_pixels.launch` (pixels: the camera's
 # 16x16 frames at action repeat 8, tiny networks, sim.yaml's 1 s resend period) with a step
-# budget that ends inside an episode ends by itself, with the evaluations after the episodes in which the step count passed a
-# multiple of eval_every and at the end, as `ntk_sac train` writes them. It runs twice on the same
-# out: a first launch stops at a shorter budget, and the second resumes from the learner saved
-# after its last evaluation (check_learner_state.py first checks that a saved learner restores it
-# exactly). State: 1000 then 1500 steps in episodes of 1000, evaluations at 1000
-# and 1500; pixels: 250 then 300 steps in episodes of 125, at 125, 250 and 300. Skipped (exit 77)
-# when PyTorch (python3-torch) is not installed.
+# budget that ends inside an episode ends by itself, with the evaluations after the episodes in
+# which the step count passed a multiple of eval_every and at the end, as `ntk_sac train` writes
+# them. It runs twice on the same out: a first launch stops at a shorter budget, and the second
+# resumes from the learner saved after its last evaluation (check_learner_state.py first checks
+# that a saved learner restores it exactly). State: 1000 then 1500 steps in episodes of 1000,
+# evaluations at 1000 and 1500; pixels: 250 then 300 steps in episodes of 125, at 125, 250 and
+# 300. Skipped (exit 77) when PyTorch (python3-torch) is not installed.
 # Usage: pytorch_reference_ends.sh DEVEL_PREFIX [state|pixels]
 set -eo pipefail
 devel=$1
