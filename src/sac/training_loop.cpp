@@ -242,7 +242,7 @@ TrainingLoop::TrainingLoop(TrainConfig config, TaskShape shape, std::ostream* pr
   } else {
     start_fresh();
   }
-  last_progress_step_ = step_;  // rates count this session's steps and updates only
+  last_progress_step_ = step_;  // a resumed run's rates count its steps since this start only
   last_progress_updates_ = updates_;
 }
 
