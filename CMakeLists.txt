@@ -92,7 +92,7 @@ function(ntk_sac_ros_target target)
 endfunction()
 
 # Support: atomic output files, used by every subsystem that writes.
-add_library(ntk_sac_support src/support/atomic_file.cpp)
+add_library(ntk_sac_support src/support/atomic_file.cpp src/support/duration.cpp)
 ntk_sac_core_target(ntk_sac_support)
 
 # Neural networks: layers over one parameter buffer, optimisers, checkpoints.

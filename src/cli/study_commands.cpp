@@ -34,6 +34,7 @@
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
 #include "ntk_sac/support/atomic_file.h"
+#include "ntk_sac/support/duration.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
@@ -260,13 +261,6 @@ std::int64_t steps_done(const study::Run& run, const std::string& dir) {
   return std::min<std::int64_t>(step, run.config.steps);
 }
 
-std::string duration(double seconds) {
-  char buf[32];
-  const int s = int(seconds);
-  std::snprintf(buf, sizeof buf, "%dh%02dm%02ds", s / 3600, s / 60 % 60, s % 60);
-  return buf;
-}
-
 std::vector<pid_t> pids_of(const std::map<pid_t, std::size_t>& running) {
   std::vector<pid_t> pids;
   for (const auto& [pid, run] : running) pids.push_back(pid);
@@ -301,13 +295,15 @@ int run_all(const study::StudyFile& s, const std::string& file, const std::strin
     std::int64_t steps = 0;
     for (const auto& r : runs) steps += steps_done(r, dir);
     const double elapsed = std::chrono::duration<double>(now - started).count();
+    // A resumed run first drops its steps past its checkpoint: count from the lowest total seen.
+    at_start = std::min(at_start, steps);
     const double rate = elapsed > 0 ? double(steps - at_start) / elapsed : 0;
     std::printf(
         "runs %zu/%zu done, %zu running, %zu failed; steps %lld/%lld (%.1f%%), %.3g steps/s, "
         "ETA %s\n",
         done, runs.size(), running.size(), failed, static_cast<long long>(steps),
         static_cast<long long>(total), 100.0 * double(steps) / double(total), rate,
-        rate > 0 ? duration(double(total - steps) / rate).c_str() : "unknown");
+        support::format_duration(rate > 0 ? double(total - steps) / rate : -1).c_str());
     std::fflush(stdout);
   };
   while ((next < runs.size() && !g_interrupted) || !running.empty()) {

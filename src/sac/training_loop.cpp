@@ -14,6 +14,7 @@
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/support/atomic_file.h"
+#include "ntk_sac/support/duration.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::sac {
@@ -727,20 +728,18 @@ void TrainingLoop::print_progress(bool force) {
   if (!force && since < config_.progress_seconds) return;
   const double rate = since > 0 ? double(step_ - last_progress_step_) / since : 0;
   const double update_rate = since > 0 ? double(updates_ - last_progress_updates_) / since : 0;
-  char buf[320], eval[64] = "none yet", eta[32] = "unknown";
+  char buf[320], eval[64] = "none yet";
   if (last_eval_)
     std::snprintf(eval, sizeof eval, "%.1f @ %lld", last_eval_->mean(),
                   static_cast<long long>(last_eval_->step));
-  if (rate > 0) {
-    const int left = int(double(config_.steps - step_) / rate);
-    std::snprintf(eta, sizeof eta, "%dh%02dm%02ds", left / 3600, left / 60 % 60, left % 60);
-  }
+  const std::string eta =
+      support::format_duration(rate > 0 ? double(config_.steps - step_) / rate : -1);
   std::snprintf(buf, sizeof buf,
                 "step %lld/%lld  %.3g steps/s  updates %lld (%.3g/s)  episodes %lld (last return "
                 "%.1f)  eval %s  ETA %s",
                 static_cast<long long>(step_), static_cast<long long>(config_.steps), rate,
                 static_cast<long long>(updates_), update_rate,
-                static_cast<long long>(train_episodes_), last_train_return_, eval, eta);
+                static_cast<long long>(train_episodes_), last_train_return_, eval, eta.c_str());
   *progress_ << buf << std::endl;
   last_progress_ = now;
   last_progress_step_ = step_;

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # ctest `study`: a small study (test/study/small_study.yaml) end to end through the built tool.
-# `study run --jobs 2` interrupted by SIGINT and run again finishes; `study plan | parallel -j2`
-# into a second directory gives byte-identical curves (so resume and the external engine both
-# make the same runs); paired runs start from one critic; `study report` writes tables that
+# `study run --jobs 2` interrupted by SIGINT, then killed, and run again finishes; `study plan |
+# parallel -j2` into a second directory gives byte-identical curves (so resume and the external
+# engine both make the same runs); paired runs start from one critic; `study report` writes tables that
 # parse and plots that are not blank; bad study files and a foreign directory are refused; a
 # damaged train.csv is named; the study's archive redraws its report and resumes with nothing to run.
 # Usage: test/cli/test_study.sh path/to/ntk_sac REPOSITORY
@@ -27,6 +27,23 @@ wait $pid
 status=$?
 if [ $status -eq 130 ]; then pass "study run interrupted (exit 130)"; else
   fail "interrupted study run: exit $status, expected 130"; cat "$tmp/run1.log" >&2; fi
+# 1b. Then SIGKILL (a machine going down) once the runs are past their SIGINT checkpoints: each
+# resumed run drops its rows past its checkpoint and redoes them (section 2 checks the curves).
+last_steps() { for f in "$tmp"/a/cartpole_balance/*/seed*/train/train.csv; do tail -1 "$f"; done |
+  awk -F, '$1 ~ /^[0-9]+$/ { s += $1 } END { print s + 0 }'; }
+at_sigint=$(last_steps)
+setsid "$bin" study run "$study" --dir "$tmp/a" --jobs 2 >"$tmp/run1b.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 400); do
+  [ "$(last_steps)" -ge $((at_sigint + 750)) ] && break
+  sleep 0.02
+done
+pgid=$(ps -o pgid= $pid | tr -d ' ')
+[ -n "$pgid" ] && kill -KILL -- -"$pgid"
+wait $pid 2>/dev/null
+unfinished=$((4 - $(ls "$tmp"/a/cartpole_balance/*/seed*/done 2>/dev/null | wc -l)))
+[ -n "$pgid" ] && [ $unfinished -gt 0 ] && pass "study run killed with $unfinished runs unfinished" ||
+  fail "the study ended before its SIGKILL"
 if "$bin" study run "$study" --dir "$tmp/a" --jobs 2 >"$tmp/run2.log" 2>&1; then
   pass "study run resumed to the end"; else fail "resumed study run"; cat "$tmp/run2.log" >&2; fi
 grep -q "ETA" "$tmp/run2.log" && pass "progress lines with ETA" || fail "no progress/ETA line"
