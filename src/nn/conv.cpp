@@ -35,16 +35,7 @@ void check_layout(const std::string& layer, const char* side, ActivationLayout l
                                 std::to_string(channels));
 }
 
-}  // namespace
-
-template <typename T>
-Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
-                  Eigen::Index chunk_elements)
-    : in_(input),
-      kernel_(kernel),
-      stride_(stride),
-      chunk_elements_(chunk_elements),
-      backend_(default_backend<T>()) {
+ImageShape conv_output(ImageShape input, int out_channels, int kernel, int stride) {
   if (input.channels < 1 || out_channels < 1 || kernel < 1 || stride < 1 || input.height < kernel ||
       input.width < kernel)
     throw std::invalid_argument("Conv2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
@@ -52,46 +43,82 @@ Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
                                 std::to_string(out_channels) + " filters do not fit an image of " +
                                 std::to_string(input.channels) + "x" +
                                 std::to_string(input.height) + "x" + std::to_string(input.width));
-  out_ = {out_channels, (input.height - kernel) / stride + 1, (input.width - kernel) / stride + 1};
+  return {out_channels, (input.height - kernel) / stride + 1, (input.width - kernel) / stride + 1};
+}
+
+ImageShape conv_transpose_output(ImageShape input, int out_channels, int kernel, int stride,
+                                 int output_padding) {
+  if (input.size() < 1 || out_channels < 1 || kernel < 1 || stride < 1 || output_padding < 0 ||
+      output_padding >= stride)
+    throw std::invalid_argument(
+        "ConvTranspose2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
+        " kernel, stride " + std::to_string(stride) + ", output padding " +
+        std::to_string(output_padding) + " (must be below the stride), " +
+        std::to_string(out_channels) + " filters on an image of " + std::to_string(input.channels) +
+        "x" + std::to_string(input.height) + "x" + std::to_string(input.width));
+  return {out_channels, (input.height - 1) * stride + kernel + output_padding,
+          (input.width - 1) * stride + kernel + output_padding};
+}
+
+}  // namespace
+
+namespace detail {
+
+template <typename T>
+ConvolutionBase<T>::ConvolutionBase(bool transposed, ImageShape in, ImageShape out, int kernel,
+                                    int stride)
+    : in_(in),
+      out_(out),
+      kernel_(kernel),
+      stride_(stride),
+      transposed_(transposed),
+      backend_(default_backend<T>()) {}
+
+template <typename T>
+ConvolutionBase<T>::~ConvolutionBase() = default;
+
+template <typename T>
+std::unique_ptr<Layer<T>> ConvolutionBase<T>::with_settings(
+    std::unique_ptr<ConvolutionBase> copy) const {
+  copy->set_backend(backend_);
+  copy->set_layouts(in_layout_, out_layout_);
+  return copy;
 }
 
 template <typename T>
-Conv2d<T>::~Conv2d() = default;
-
-template <typename T>
-void Conv2d<T>::set_backend(ConvBackend backend) {
-  check_backend("Conv2d", backend, std::is_same_v<T, float>, in_layout_, out_layout_);
+void ConvolutionBase<T>::set_backend(ConvBackend backend) {
+  check_backend(name(), backend, std::is_same_v<T, float>, in_layout_, out_layout_);
   backend_ = backend;
   fast_.reset();
 }
 
 template <typename T>
-void Conv2d<T>::set_layouts(ActivationLayout input, ActivationLayout output) {
-  check_backend("Conv2d", backend_, std::is_same_v<T, float>, input, output);
-  check_layout("Conv2d", "input", input, in_.channels);
-  check_layout("Conv2d", "output", output, out_.channels);
+void ConvolutionBase<T>::set_layouts(ActivationLayout input, ActivationLayout output) {
+  check_backend(name(), backend_, std::is_same_v<T, float>, input, output);
+  check_layout(name(), "input", input, in_.channels);
+  check_layout(name(), "output", output, out_.channels);
   in_layout_ = input;
   out_layout_ = output;
   fast_.reset();
 }
 
 template <typename T>
-detail::OneDnnConvolution& Conv2d<T>::fast() {
+OneDnnConvolution& ConvolutionBase<T>::fast() {
   if (!fast_)
-    fast_ = std::make_unique<detail::OneDnnConvolution>(
-        detail::ConvGeometry{false, in_, out_, kernel_, stride_, in_layout_, out_layout_});
+    fast_ = std::make_unique<OneDnnConvolution>(
+        ConvGeometry{transposed_, in_, out_, kernel_, stride_, in_layout_, out_layout_});
   return *fast_;
 }
 
 template <typename T>
-std::string Conv2d<T>::implementations(int rows) {
+std::string ConvolutionBase<T>::implementations(int rows) {
   if (backend_ != ConvBackend::kOneDnn) return "gemm (reference)";
   return fast().implementations(rows);
 }
 
 template <typename T>
-void Conv2d<T>::bind(T* params, T* grads) {
-  const std::size_t weights = std::size_t(out_.channels) * patch_size();
+void ConvolutionBase<T>::bind(T* params, T* grads) {
+  const std::size_t weights = std::size_t(weight_rows()) * weight_columns();
   w_ = params;
   b_ = params + weights;
   dw_ = grads;
@@ -99,16 +126,53 @@ void Conv2d<T>::bind(T* params, T* grads) {
 }
 
 template <typename T>
-void Conv2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
+void ConvolutionBase<T>::initialize(Init scheme, std::mt19937_64& rng) {
   if (scheme == Init::kOrthogonal) {
-    orthogonal_(MatrixMap<T>(w_, out_.channels, patch_size()), rng);
+    orthogonal_(MatrixMap<T>(w_, weight_rows(), weight_columns()), rng);
     VectorMap<T>(b_, out_.channels).setZero();
   } else {
-    const double bound = 1.0 / std::sqrt(double(patch_size()));
-    uniform_(w_, std::size_t(out_.channels) * patch_size(), -bound, bound, rng);
+    const double bound = 1.0 / std::sqrt(double(weight_columns()));
+    uniform_(w_, std::size_t(weight_rows()) * weight_columns(), -bound, bound, rng);
     uniform_(b_, std::size_t(out_.channels), -bound, bound, rng);
   }
 }
+
+template <typename T>
+void ConvolutionBase<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().forward(int(in.rows()), in.data(), w_, b_, out.data());
+      return;
+    }
+  }
+  reference_forward(in, out);
+}
+
+template <typename T>
+void ConvolutionBase<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/,
+                                  const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
+                                  bool accumulate) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (backend_ == ConvBackend::kOneDnn) {
+      fast().backward(int(in.rows()), in.data(), grad_out.data(), w_, param_grads ? dw_ : nullptr,
+                      db_, accumulate, grad_in ? grad_in->data() : nullptr);
+      return;
+    }
+  }
+  reference_backward(in, grad_out, grad_in, param_grads, accumulate);
+}
+
+template class ConvolutionBase<float>;
+template class ConvolutionBase<double>;
+
+}  // namespace detail
+
+template <typename T>
+Conv2d<T>::Conv2d(ImageShape input, int out_channels, int kernel, int stride,
+                  Eigen::Index chunk_elements)
+    : detail::ConvolutionBase<T>(false, input, conv_output(input, out_channels, kernel, stride),
+                                 kernel, stride),
+      chunk_elements_(chunk_elements) {}
 
 template <typename T>
 Eigen::Index Conv2d<T>::chunk_images() const {
@@ -145,13 +209,7 @@ void Conv2d<T>::lower(const Matrix<T>& in, Eigen::Index first, Eigen::Index coun
 }
 
 template <typename T>
-void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  if constexpr (std::is_same_v<T, float>) {
-    if (backend_ == ConvBackend::kOneDnn) {
-      fast().forward(int(in.rows()), in.data(), w_, b_, out.data());
-      return;
-    }
-  }
+void Conv2d<T>::reference_forward(const Matrix<T>& in, Matrix<T>& out) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
   pixels_.resize(out_.channels, chunk * p);
   for (Eigen::Index first = 0; first < in.rows(); first += chunk) {
@@ -167,15 +225,8 @@ void Conv2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 }
 
 template <typename T>
-void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Matrix<T>& grad_out,
-                         Matrix<T>* grad_in, bool param_grads, bool accumulate) {
-  if constexpr (std::is_same_v<T, float>) {
-    if (backend_ == ConvBackend::kOneDnn) {
-      fast().backward(int(in.rows()), in.data(), grad_out.data(), w_, param_grads ? dw_ : nullptr,
-                      db_, accumulate, grad_in ? grad_in->data() : nullptr);
-      return;
-    }
-  }
+void Conv2d<T>::reference_backward(const Matrix<T>& in, const Matrix<T>& grad_out,
+                                   Matrix<T>* grad_in, bool param_grads, bool accumulate) {
   const Eigen::Index chunk = chunk_images(), p = pixels();
   const int plane = in_.height * in_.width;
   pixels_.resize(out_.channels, chunk * p);
@@ -222,89 +273,16 @@ void Conv2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/, const Ma
 template <typename T>
 ConvTranspose2d<T>::ConvTranspose2d(ImageShape input, int out_channels, int kernel, int stride,
                                     int output_padding)
-    : in_(input),
-      kernel_(kernel),
-      stride_(stride),
-      output_padding_(output_padding),
-      backend_(default_backend<T>()) {
-  if (input.size() < 1 || out_channels < 1 || kernel < 1 || stride < 1 || output_padding < 0 ||
-      output_padding >= stride)
-    throw std::invalid_argument(
-        "ConvTranspose2d: " + std::to_string(kernel) + "x" + std::to_string(kernel) +
-        " kernel, stride " + std::to_string(stride) + ", output padding " +
-        std::to_string(output_padding) + " (must be below the stride), " +
-        std::to_string(out_channels) + " filters on an image of " + std::to_string(input.channels) +
-        "x" + std::to_string(input.height) + "x" + std::to_string(input.width));
-  out_ = {out_channels, (input.height - 1) * stride + kernel + output_padding,
-          (input.width - 1) * stride + kernel + output_padding};
-}
-
-template <typename T>
-ConvTranspose2d<T>::~ConvTranspose2d() = default;
-
-template <typename T>
-void ConvTranspose2d<T>::set_backend(ConvBackend backend) {
-  check_backend("ConvTranspose2d", backend, std::is_same_v<T, float>, in_layout_, out_layout_);
-  backend_ = backend;
-  fast_.reset();
-}
-
-template <typename T>
-void ConvTranspose2d<T>::set_layouts(ActivationLayout input, ActivationLayout output) {
-  check_backend("ConvTranspose2d", backend_, std::is_same_v<T, float>, input, output);
-  check_layout("ConvTranspose2d", "input", input, in_.channels);
-  check_layout("ConvTranspose2d", "output", output, out_.channels);
-  in_layout_ = input;
-  out_layout_ = output;
-  fast_.reset();
-}
-
-template <typename T>
-detail::OneDnnConvolution& ConvTranspose2d<T>::fast() {
-  if (!fast_)
-    fast_ = std::make_unique<detail::OneDnnConvolution>(
-        detail::ConvGeometry{true, in_, out_, kernel_, stride_, in_layout_, out_layout_});
-  return *fast_;
-}
-
-template <typename T>
-std::string ConvTranspose2d<T>::implementations(int rows) {
-  if (backend_ != ConvBackend::kOneDnn) return "gemm (reference)";
-  return fast().implementations(rows);
-}
-
-template <typename T>
-void ConvTranspose2d<T>::bind(T* params, T* grads) {
-  const std::size_t weights = std::size_t(in_.channels) * taps();
-  w_ = params;
-  b_ = params + weights;
-  dw_ = grads;
-  db_ = grads + weights;
-}
-
-template <typename T>
-void ConvTranspose2d<T>::initialize(Init scheme, std::mt19937_64& rng) {
-  if (scheme == Init::kOrthogonal) {
-    orthogonal_(MatrixMap<T>(w_, in_.channels, taps()), rng);
-    VectorMap<T>(b_, out_.channels).setZero();
-  } else {
-    const double bound = 1.0 / std::sqrt(double(taps()));
-    uniform_(w_, std::size_t(in_.channels) * taps(), -bound, bound, rng);
-    uniform_(b_, std::size_t(out_.channels), -bound, bound, rng);
-  }
-}
+    : detail::ConvolutionBase<T>(
+          true, input, conv_transpose_output(input, out_channels, kernel, stride, output_padding),
+          kernel, stride),
+      output_padding_(output_padding) {}
 
 // Row (c, i, j) of a taps block holds, for every input pixel (h, w), what reaches output pixel
 // (h stride + i, w stride + j) of channel c through kernel tap (i, j). Images are independent, so
 // each thread takes a block of them with its own taps block (its products stay on that thread).
 template <typename T>
-void ConvTranspose2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
-  if constexpr (std::is_same_v<T, float>) {
-    if (backend_ == ConvBackend::kOneDnn) {
-      fast().forward(int(in.rows()), in.data(), w_, b_, out.data());
-      return;
-    }
-  }
+void ConvTranspose2d<T>::reference_forward(const Matrix<T>& in, Matrix<T>& out) {
   const int p = pixels(), plane = out_.height * out_.width;
   taps_.resize(Eigen::Index(num_threads()) * taps(), p);
   parallel_blocks(in.rows(), 2, [&](std::int64_t first, std::int64_t count) {
@@ -329,16 +307,8 @@ void ConvTranspose2d<T>::forward(const Matrix<T>& in, Matrix<T>& out) {
 }
 
 template <typename T>
-void ConvTranspose2d<T>::backward(const Matrix<T>& in, const Matrix<T>& /*out*/,
-                                  const Matrix<T>& grad_out, Matrix<T>* grad_in, bool param_grads,
-                                  bool accumulate) {
-  if constexpr (std::is_same_v<T, float>) {
-    if (backend_ == ConvBackend::kOneDnn) {
-      fast().backward(int(in.rows()), in.data(), grad_out.data(), w_, param_grads ? dw_ : nullptr,
-                      db_, accumulate, grad_in ? grad_in->data() : nullptr);
-      return;
-    }
-  }
+void ConvTranspose2d<T>::reference_backward(const Matrix<T>& in, const Matrix<T>& grad_out,
+                                            Matrix<T>* grad_in, bool param_grads, bool accumulate) {
   const int p = pixels(), plane = out_.height * out_.width, threads = num_threads();
   const Eigen::Index weights = Eigen::Index(in_.channels) * taps();
   taps_.resize(Eigen::Index(threads) * taps(), p);
