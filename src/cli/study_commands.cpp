@@ -2,7 +2,7 @@
 //   plan FILE --dir D      one shell command per run (for GNU parallel, xargs -P, a Slurm array)
 //   run-one FILE --dir D --run ID   one run: collect, pretrain (if its condition asks), train
 //   run FILE --dir D --jobs N       every run, N at a time on this machine, resumable, with ETA
-//   report D                        curves and tables with bootstrap confidence intervals, plots
+//   report D [--partial]            curves and tables with bootstrap confidence intervals, plots
 // A run's steps are this tool's own commands (collect, pretrain, train) started as processes, so
 // each leaves the files it always leaves, and an interrupted run resumes where it stopped.
 #include <signal.h>
@@ -441,7 +441,7 @@ NtkCurve read_ntk_csv(const fs::path& path) {
   return c;
 }
 
-int report(const std::string& dir) {
+int report(const std::string& dir, bool partial) {
   const study::StudyFile s = study::load_study((fs::path(dir) / "study.yaml").string());
   const auto runs = study::expand(s, dir);
   const fs::path out = fs::path(dir) / "report";
@@ -460,18 +460,24 @@ int report(const std::string& dir) {
      << "over training (area under the evaluation curve / steps); steps to threshold: over the "
      << "seeds that reached it; differences: paired by seed, condition minus " << s.baseline
      << ". Steps are environment steps (a pixel run's agent steps times its action repeat).\n";
-  std::size_t missing = 0;
+  if (partial)
+    md << "\n**Partial**: runs under way are included to their last evaluation, so a condition's "
+          "final is its seeds' last common evaluation, not the study's end.\n";
+  std::size_t missing = 0, under_way = 0;
   for (const std::string& task : s.tasks) {
     std::map<std::string, std::map<std::uint64_t, study::Curve>> by_condition;
     std::map<std::string, std::map<std::uint64_t, NtkCurve>> ntk_by_condition;
     for (const auto& r : runs) {
       if (r.task != task) continue;
-      // Finished runs only: a run under way would compare a shorter curve with whole ones.
+      // Finished runs only, unless `partial`: a run under way would compare a shorter curve
+      // with whole ones (partial cuts every condition to its seeds' common prefix).
       const fs::path eval = fs::path(r.config.out) / "eval.csv";
-      if (!fs::exists(fs::path(dir) / r.id / "done") || !fs::exists(eval)) {
+      const bool done = fs::exists(fs::path(dir) / r.id / "done");
+      if (!fs::exists(eval) || !(done || partial)) {
         ++missing;
         continue;
       }
+      if (!done) ++under_way;
       // Environment steps on every axis: a pixel run's step is a frame of action_repeat controls.
       sac::TrainConfig resolved = r.config;
       sac::resolve_action_repeat(resolved);
@@ -598,10 +604,13 @@ int report(const std::string& dir) {
   support::write_file_atomically((out / "summary.csv").string(), summary.str());
   support::write_file_atomically((out / "pairs.csv").string(), pairs.str());
   support::write_file_atomically((out / "summary.md").string(), md.str());
-  std::printf(
-      "report: %s/{curves.csv,ntk_curves.csv,summary.csv,pairs.csv,summary.md}%s\n", out.c_str(),
-      missing ? (" (" + std::to_string(missing) + " runs not finished yet, left out)").c_str()
-              : "");
+  std::string left_out;
+  if (under_way) left_out += " (" + std::to_string(under_way) + " runs under way, included)";
+  if (missing)
+    left_out += " (" + std::to_string(missing) + " runs " +
+                (partial ? "without an evaluation yet" : "not finished yet") + ", left out)";
+  std::printf("report: %s/{curves.csv,ntk_curves.csv,summary.csv,pairs.csv,summary.md}%s\n",
+              out.c_str(), left_out.c_str());
   std::fflush(stdout);
   // The plots come from matplotlib (scripts/plot_study.py, next to this program when built).
   const fs::path plot = fs::path(self()).parent_path() / "plot_study.py";
@@ -614,6 +623,7 @@ int report(const std::string& dir) {
 
 struct StudyArgs {
   std::string file, dir, run;
+  bool partial = false;
   int jobs = 1, threads = 0;
   double progress_seconds = 30;
 };
@@ -692,10 +702,12 @@ void add_study_commands(CLI::App& app) {
 
   auto* rep = cmd->add_subcommand("report", "Curves, tables and plots of a study directory");
   rep->add_option("dir", a->dir, "study directory")->required();
+  rep->add_flag("--partial", a->partial,
+                "include runs under way, to their last evaluation (a look at a study in progress)");
   rep->callback([a] {
     if (!fs::exists(fs::path(a->dir) / "study.yaml"))
       throw UsageError("study report: '" + a->dir + "' holds no study (no study.yaml)");
-    report(absolute(a->dir));
+    report(absolute(a->dir), a->partial);
   });
 }
 

@@ -120,6 +120,23 @@ assert "| pretrained - random_init | 2 |" in open(f"{out}/summary.md").read()
 PY
 then pass "report tables parse, plots not blank"; else fail "report contents"; fi
 
+# 4a. A run under way (no `done`, one evaluation so far): left out of the report, included by
+# --partial, which cuts its condition to the seeds' common evaluations.
+cp -r "$tmp/a" "$tmp/partial"
+under_way=$tmp/partial/cartpole_balance/pretrained/seed2
+rm "$under_way/done"
+head -2 "$under_way/train/eval.csv" >"$tmp/eval1" && mv "$tmp/eval1" "$under_way/train/eval.csv"
+if "$bin" study report "$tmp/partial" >"$tmp/partial1.log" 2>&1 &&
+  grep -q "1 runs not finished yet, left out" "$tmp/partial1.log" &&
+  grep -q "^cartpole_balance,pretrained,1,2500," "$tmp/partial/report/summary.csv" &&
+  "$bin" study report --partial "$tmp/partial" >"$tmp/partial2.log" 2>&1 &&
+  grep -q "1 runs under way, included" "$tmp/partial2.log" &&
+  grep -q "^cartpole_balance,pretrained,2,1000," "$tmp/partial/report/summary.csv" &&
+  grep -q "^cartpole_balance,random_init,2,2500," "$tmp/partial/report/summary.csv" &&
+  grep -q "^\*\*Partial\*\*" "$tmp/partial/report/summary.md"; then
+  pass "a run under way: left out, or with --partial included to its last evaluation"; else
+  fail "report --partial"; cat "$tmp/partial1.log" "$tmp/partial2.log" "$tmp/partial/report/summary.csv" >&2; fi
+
 # 4b. The archive of the study (scripts/archive_study.sh: no checkpoints or bags) redraws the
 # same tables, and a study run on a copy of it finds every run finished.
 if "$repo/scripts/archive_study.sh" "$tmp/a" "$tmp/archive" >"$tmp/archive.log" 2>&1 &&
