@@ -419,6 +419,23 @@ std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
   return std::make_pair(j["before"][0].value("ratio", NAN), j["after"][0].value("ratio", NAN));
 }
 
+// A run's wall time so far: the wall_s of the last row of its episodes.csv (training, evaluation
+// and checkpoints, summed over the sessions of a resumed run; not collection or pretraining).
+std::optional<double> wall_seconds(const fs::path& episodes) {
+  std::ifstream in(episodes);
+  std::string line, last;
+  if (!std::getline(in, line) || line.size() < 7 || line.compare(line.size() - 7, 7, ",wall_s"))
+    return std::nullopt;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  const auto comma = last.rfind(',');
+  if (comma == std::string::npos) return std::nullopt;
+  char* end = nullptr;
+  const double w = std::strtod(last.c_str() + comma + 1, &end);
+  if (end == last.c_str() + comma + 1 || !std::isfinite(w)) return std::nullopt;
+  return w;
+}
+
 // A run's ntk.csv (sac/ntk_monitor.h): per row the step and the two metrics the report draws.
 struct NtkCurve {
   std::vector<std::int64_t> steps;
@@ -454,7 +471,7 @@ int report(const std::string& dir, bool partial) {
   summary << "task,condition,seeds,final_step,final,final_low,final_high,auc,auc_low,auc_high,"
              "threshold,reached,steps_to_threshold,stt_low,stt_high,final_diff,final_diff_low,"
              "final_diff_high,auc_diff,auc_diff_low,auc_diff_high,ntk_ratio_before,"
-             "ntk_ratio_after\n";
+             "ntk_ratio_after,wall_hours\n";
   md << "# Study " << s.name << "\n\nMean over seeds with 95% percentile bootstrap intervals "
      << "(10000 resamples). Final: the last evaluation all seeds reached; AUC: the mean return "
      << "over training (area under the evaluation curve / steps); steps to threshold: over the "
@@ -507,8 +524,9 @@ int report(const std::string& dir, bool partial) {
     md << "\n## " << task << " (threshold " << fmt(threshold) << ")\n\n"
        << "| condition | seeds | final | AUC | steps to threshold (reached) | final - "
        << s.baseline << " | AUC - " << s.baseline
-       << " | NTK |off|/diag before -> after pretraining | during training: first -> last |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
+       << " | NTK |off|/diag before -> after pretraining | during training: first -> last | "
+          "wall time (range over seeds) |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|\n";
     const auto& base = by_condition[s.baseline];
     for (const auto& c : s.conditions) {
       const auto& seeds = by_condition[c.name];
@@ -546,18 +564,21 @@ int report(const std::string& dir, bool partial) {
             ntk_change += " -> " + ratio(i.estimate) + " @ " + std::to_string(step);
         }
       }
-      std::vector<double> finals, aucs, stts, before, after;
+      std::vector<double> finals, aucs, stts, before, after, walls;
       for (auto& [seed, curve] : seeds) {
         const study::Curve p = prefix(curve, common);
         finals.push_back(p.returns.back());
         aucs.push_back(study::area_under_curve(p));
         if (auto t = study::steps_to_threshold(p, threshold)) stts.push_back(double(*t));
         for (const auto& r : runs)
-          if (r.task == task && r.condition == c.name && r.seed == seed)
+          if (r.task == task && r.condition == c.name && r.seed == seed) {
             if (auto n = ntk_ratios(fs::path(dir) / r.id / "pretrain.json")) {
               before.push_back(n->first);
               after.push_back(n->second);
             }
+            if (auto w = wall_seconds(fs::path(r.config.out) / "episodes.csv"))
+              walls.push_back(*w / 3600);
+          }
       }
       const auto fi = study::bootstrap_mean(finals), ai = study::bootstrap_mean(aucs);
       const study::Interval si = stts.empty() ? study::Interval{} : study::bootstrap_mean(stts);
@@ -571,19 +592,31 @@ int report(const std::string& dir, bool partial) {
           ra += after[k] / double(after.size());
         }
       }
+      // Wall time: mean over the seeds whose episodes.csv has it, with the range.
+      double wall = NAN;
+      std::string wall_text;
+      if (!walls.empty()) {
+        wall = 0;
+        for (double w : walls) wall += w / double(walls.size());
+        const auto [lo, hi] = std::minmax_element(walls.begin(), walls.end());
+        wall_text = support::format_duration(wall * 3600);
+        if (walls.size() > 1)
+          wall_text += " (" + support::format_duration(*lo * 3600) + " to " +
+                       support::format_duration(*hi * 3600) + ")";
+      }
       summary << task << "," << c.name << "," << seeds.size() << "," << first.steps[common - 1]
               << "," << fi.estimate << "," << fi.low << "," << fi.high << "," << ai.estimate << ","
               << ai.low << "," << ai.high << "," << threshold << "," << stts.size() << ","
               << si.estimate << "," << si.low << "," << si.high << "," << fd.estimate << ","
               << fd.low << "," << fd.high << "," << ad.estimate << "," << ad.low << "," << ad.high
-              << "," << rb << "," << ra << "\n";
+              << "," << rb << "," << ra << "," << wall << "\n";
       md << "| " << c.name << " | " << seeds.size() << " | " << fmt(fi) << " @ "
          << first.steps[common - 1] << " | " << fmt(ai) << " | "
          << (stts.empty() ? std::string("-") : fmt(si)) << " (" << stts.size() << "/"
          << seeds.size() << ") | " << (c.name == s.baseline ? "-" : fmt(fd)) << " | "
          << (c.name == s.baseline ? "-" : fmt(ad)) << " | "
          << (before.empty() ? std::string("-") : ratio(rb) + " -> " + ratio(ra)) << " | "
-         << ntk_change << " |\n";
+         << ntk_change << " | " << (walls.empty() ? std::string("-") : wall_text) << " |\n";
     }
     if (!s.pairs.empty())
       md << "\nPaired differences, condition minus reference (per seed, then the bootstrap):\n\n"

@@ -96,6 +96,10 @@ rows = list(csv.DictReader(open(f"{out}/summary.csv")))
 assert [r["condition"] for r in rows] == ["random_init", "pretrained"], rows
 for r in rows:
     assert int(r["seeds"]) == 2 and float(r["final_low"]) <= float(r["final"]) <= float(r["final_high"]), r
+    # Wall time: the mean over seeds of the last wall_s of each run's episodes.csv, in hours.
+    walls = [float(list(csv.DictReader(open(f"{out}/../cartpole_balance/{r['condition']}/seed{s}/train/episodes.csv")))[-1]["wall_s"])
+             for s in (1, 2)]
+    assert abs(float(r["wall_hours"]) - sum(walls) / 2 / 3600) <= 1e-5 * float(r["wall_hours"]), (r, walls)
 assert rows[1]["final_diff"] != "" and rows[1]["ntk_ratio_before"] != "nan", rows[1]
 curves = list(csv.DictReader(open(f"{out}/curves.csv")))
 assert len(curves) == 2 * 3, len(curves)  # evaluations at 1000, 2000 and 2500 per condition
