@@ -109,6 +109,10 @@ def main():
     curves = read_curves(out / "curves.csv")
     if not curves:
         sys.exit(f"plot_study.py: {out / 'curves.csv'} holds no curves yet")
+    # `study report --partial` marks its summary.md: runs under way are cut short, said in titles.
+    summary = out / "summary.md"
+    partial = " (partial: runs under way)" if summary.exists() and \
+        "\n**Partial**" in summary.read_text() else ""
     references = defaultdict(list)
     for task, label, path, repeat in args.reference:
         if task not in curves:
@@ -122,7 +126,8 @@ def main():
     for task, conditions in curves.items():
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
         draw(ax, task, conditions, references[task])
-        ax.set_title(f"{task}: mean and 95% bootstrap CI over seeds")
+        ax.set_title(f"{task}: mean and 95% bootstrap CI over seeds{partial}",
+                     fontsize="medium" if partial else None)
         fig.tight_layout()
         fig.savefig(out / f"{task}.png", dpi=120)
         plt.close(fig)
@@ -133,7 +138,7 @@ def main():
         draw(ax, task, conditions, references[task])
     for ax in list(axes.flat)[len(curves):]:
         ax.axis("off")
-    fig.suptitle("Learning curves: mean and 95% bootstrap CI over seeds")
+    fig.suptitle(f"Learning curves: mean and 95% bootstrap CI over seeds{partial}")
     fig.tight_layout()
     fig.savefig(out / "curves_grid.png", dpi=110)
     plt.close(fig)
