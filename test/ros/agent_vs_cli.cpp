@@ -19,54 +19,18 @@
 #include "ntk_sac/Transition.h"
 #include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/safetensors.h"
+#include "run_files.h"
 
 namespace fs = std::filesystem;
 
 namespace {
+using ntk_sac::test::read_file;
+using ntk_sac::test::run_finished;
+using ntk_sac::test::settings_of;
 using ntk_sac::test::sibling;
 using ntk_sac::test::spawn;
 using ntk_sac::test::wait_exit;
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// episodes.csv without its wall-clock column.
-std::string without_wall_time(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
-
-bool finished(const fs::path& run) {
-  if (!fs::exists(run / "checkpoint.safetensors")) return false;
-  try {
-    return ntk_sac::nn::load_safetensors((run / "checkpoint.safetensors").string())
-               .meta("loop.done") == "1";
-  } catch (const std::exception&) {
-    return false;  // being replaced right now
-  }
-}
-
-// The settings file's "key: value" lines, values without blanks and brackets.
-std::vector<std::pair<std::string, std::string>> settings_of(const std::string& path) {
-  std::vector<std::pair<std::string, std::string>> out;
-  std::ifstream yaml(path);
-  for (std::string line; std::getline(yaml, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    const auto colon = line.find(':');
-    std::string value = line.substr(colon + 1);
-    value.erase(std::remove_if(value.begin(), value.end(),
-                               [](char c) { return c == ' ' || c == '[' || c == ']'; }),
-                value.end());
-    out.emplace_back(line.substr(0, colon), value);
-  }
-  return out;
-}
+using ntk_sac::test::without_wall_time;
 
 // The tool's run of the same settings (the file's keys as options).
 fs::path cli_run(const fs::path& run_dir, const std::string& settings) {
@@ -83,13 +47,13 @@ fs::path cli_run(const fs::path& run_dir, const std::string& settings) {
 
 void expect_same_run(const fs::path& a, const fs::path& b) {
   for (const char* csv : {"eval.csv", "train.csv"}) {
-    const std::string text = read(a / csv);
+    const std::string text = read_file(a / csv);
     EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << (a / csv);
-    EXPECT_EQ(text, read(b / csv)) << a << " and " << b << ": " << csv;
+    EXPECT_EQ(text, read_file(b / csv)) << a << " and " << b << ": " << csv;
   }
-  EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
-            without_wall_time(read(b / "episodes.csv")));
-  EXPECT_EQ(read(a / "critic.safetensors"), read(b / "critic.safetensors"));
+  EXPECT_EQ(without_wall_time(read_file(a / "episodes.csv")),
+            without_wall_time(read_file(b / "episodes.csv")));
+  EXPECT_EQ(read_file(a / "critic.safetensors"), read_file(b / "critic.safetensors"));
 }
 
 class AgentVsCli : public ::testing::Test {
@@ -107,8 +71,8 @@ class AgentVsCli : public ::testing::Test {
 TEST_F(AgentVsCli, AgentNodeWritesTheToolsRun) {
   const fs::path straight = run_dir_ / "straight";
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(120);
-  while (!finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
-  ASSERT_TRUE(finished(straight)) << "agent_node did not finish its run in " << straight;
+  while (!run_finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
+  ASSERT_TRUE(run_finished(straight)) << "agent_node did not finish its run in " << straight;
   fs::remove_all(run_dir_ / "cli");
   expect_same_run(cli_run(run_dir_, settings_), straight);
 }
@@ -134,7 +98,7 @@ TEST_F(AgentVsCli, InterruptedAndResumedAgentNodeWritesTheSameRun) {
 
   const pid_t second = spawn(args);
   EXPECT_EQ(wait_exit(second, 120.0), 0);  // shutdown_when_done
-  ASSERT_TRUE(finished(out));
+  ASSERT_TRUE(run_finished(out));
   if (!fs::exists(run_dir_ / "cli" / "checkpoint.safetensors")) cli_run(run_dir_, settings_);
   expect_same_run(run_dir_ / "cli", out);
 }

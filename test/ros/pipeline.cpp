@@ -33,23 +33,13 @@
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/tasks/image.h"
+#include "run_files.h"
 
 namespace fs = std::filesystem;
 using ntk_sac::test::Collector;
+using ntk_sac::test::read_file;
 
 namespace {
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 std::size_t count_lines(const fs::path& p) {
   std::ifstream in(p);
@@ -175,12 +165,12 @@ TEST(Pipeline, RunsEndToEnd) {
   const auto fresh = [&] {
     std::error_code ec;
     const auto t = fs::last_write_time(summary, ec);
-    return !ec && t >= started && read(summary).find("\ndone: true") != std::string::npos;
+    return !ec && t >= started && read_file(summary).find("\ndone: true") != std::string::npos;
   };
   while (ros::WallTime::now() < end && !fresh()) {
     ros::WallDuration(0.5).sleep();
   }
-  const std::string text = read(summary);
+  const std::string text = read_file(summary);
   ASSERT_TRUE(fresh()) << "no new complete summary.yaml:\n" << text;
   const YAML::Node s = YAML::LoadFile(summary.string());
   // Both agents trained the critic activation the launch was given (relu unless ~activation).
@@ -233,7 +223,7 @@ TEST(Pipeline, RunsEndToEnd) {
     ntk_sac::tasks::write_png(
         want.string(), ntk_sac::pretrain::kernel_heatmap({ntk_sac::pretrain::ntk(before.q[0], x),
                                                           ntk_sac::pretrain::ntk(after.q[0], x)}));
-    EXPECT_EQ(read_bytes(png), read_bytes(want));
+    EXPECT_EQ(read_file(png), read_file(want));
   }
 
   // Every bag is closed (experiment_node stopped the recorders) and readable by rosbag.

@@ -13,53 +13,18 @@
 
 #include "graph_helpers.h"
 #include "ntk_sac/nn/safetensors.h"
+#include "run_files.h"
 
 namespace fs = std::filesystem;
 
 namespace {
+using ntk_sac::test::read_file;
+using ntk_sac::test::run_finished;
+using ntk_sac::test::settings_of;
 using ntk_sac::test::sibling;
 using ntk_sac::test::spawn;
 using ntk_sac::test::wait_exit;
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string without_wall_time(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
-
-bool finished(const fs::path& run) {
-  if (!fs::exists(run / "checkpoint.safetensors")) return false;
-  try {
-    return ntk_sac::nn::load_safetensors((run / "checkpoint.safetensors").string())
-               .meta("loop.done") == "1";
-  } catch (const std::exception&) {
-    return false;  // being replaced right now
-  }
-}
-
-// The settings file's "key: value" lines, values without blanks and brackets.
-std::vector<std::pair<std::string, std::string>> settings_of(const std::string& path) {
-  std::vector<std::pair<std::string, std::string>> out;
-  std::ifstream yaml(path);
-  for (std::string line; std::getline(yaml, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    const auto colon = line.find(':');
-    std::string value = line.substr(colon + 1);
-    value.erase(std::remove_if(value.begin(), value.end(),
-                               [](char c) { return c == ' ' || c == '[' || c == ']'; }),
-                value.end());
-    out.emplace_back(line.substr(0, colon), value);
-  }
-  return out;
-}
+using ntk_sac::test::without_wall_time;
 
 class PixelAgent : public ::testing::Test {
  protected:
@@ -76,8 +41,8 @@ class PixelAgent : public ::testing::Test {
 TEST_F(PixelAgent, AgentNodeFromImagesWritesTheToolsRun) {
   const fs::path straight = run_dir_ / "straight", cli = run_dir_ / "cli";
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(150);
-  while (!finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
-  ASSERT_TRUE(finished(straight)) << "agent_node did not finish its run in " << straight;
+  while (!run_finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
+  ASSERT_TRUE(run_finished(straight)) << "agent_node did not finish its run in " << straight;
   fs::remove_all(cli);
   std::string command = sibling("ntk_sac").string() +
                         " train --task cartpole_balance --action-repeat 8 --out " + cli.string();
@@ -87,12 +52,12 @@ TEST_F(PixelAgent, AgentNodeFromImagesWritesTheToolsRun) {
   }
   ASSERT_EQ(std::system((command + " > " + (run_dir_ / "cli.log").string()).c_str()), 0) << command;
   for (const char* csv : {"eval.csv", "train.csv"}) {
-    const std::string text = read(cli / csv);
+    const std::string text = read_file(cli / csv);
     EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << csv;
-    EXPECT_EQ(text, read(straight / csv)) << csv;
+    EXPECT_EQ(text, read_file(straight / csv)) << csv;
   }
-  EXPECT_EQ(without_wall_time(read(cli / "episodes.csv")),
-            without_wall_time(read(straight / "episodes.csv")));
+  EXPECT_EQ(without_wall_time(read_file(cli / "episodes.csv")),
+            without_wall_time(read_file(straight / "episodes.csv")));
   const auto a = ntk_sac::nn::load_safetensors((cli / "checkpoint.safetensors").string());
   const auto b = ntk_sac::nn::load_safetensors((straight / "checkpoint.safetensors").string());
   ASSERT_EQ(a.meta("format"), "ntk_sac.pixel_sac_agent");
@@ -110,7 +75,7 @@ TEST_F(PixelAgent, FramesOfAnotherSizeAreRefusedNamingBoth) {
   for (const auto& [key, value] : settings_of(settings_))
     args.push_back("_" + key + ":=" + (key == "pixel_hidden" ? "[" + value + "]" : value));
   EXPECT_EQ(wait_exit(spawn(args, log), 60.0), 1);
-  const std::string text = read(log);
+  const std::string text = read_file(log);
   EXPECT_NE(text.find("a 24x24 rgb8 frame"), std::string::npos) << text;
   EXPECT_NE(text.find("the pixel agent needs 16x16 rgb8"), std::string::npos) << text;
 }
