@@ -580,7 +580,31 @@ void TransitionBagWriter::close() {
 
 // ---- Reader ---------------------------------------------------------------------------------
 
-ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOptions& options) {
+namespace {
+
+const std::string& frame_type() {
+  static const std::string t = ros::message_traits::DataType<ntk_sac::Frame>::value();
+  return t;
+}
+
+// Where the frames of pixel bags go while their transitions are read: one pass over each bag.
+struct FrameSink {
+  std::string topic;  // empty: every ntk_sac/Frame topic
+  int image_size = 0;
+  std::vector<pretrain::Frame> frames;
+};
+
+void check_frame_connections(const std::string& path, rosbag::Bag& bag, rosbag::View& view,
+                             const std::string& topic);
+void take_frame(const std::string& path, std::int64_t index, const rosbag::MessageInstance& mi,
+                int image_size, std::uint32_t source, std::vector<std::uint8_t>& raw,
+                ntk_sac::Frame& frame, std::vector<pretrain::Frame>& out);
+void check_frame_tasks(const std::string& path, const std::vector<pretrain::Frame>& frames,
+                       std::size_t first, const std::string& task);
+
+// read_transitions, and with a sink the frames of the same bags in the same pass.
+ReadResult read_bags(const std::vector<std::string>& paths, const ReadOptions& options,
+                     FrameSink* sink) {
   if (paths.empty()) throw BagError("no bag given");
   ReadResult result;
   Validator validator(options.task);
@@ -618,6 +642,9 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
         not_indexed = e.what();
       }
     }
+    if (sink && !not_indexed.empty())
+      throw BagError(path + ": its frames need a bag rosbag can read (" + not_indexed +
+                     "); `rosbag reindex` can repair the file");
     if (not_indexed.empty()) {
       const bool any_topic = options.topic.empty();
       rosbag::View view;
@@ -632,10 +659,38 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
                        " (topics: " + topics_of(bag) + ")");
       for (const auto* c : view.getConnections())
         check_connection(path, c->topic, c->datatype, c->md5sum);
+      // With frames: one view over both kinds of connection, so each chunk is read once; the
+      // frames are all read (a stack needs the frames after the last transition kept).
+      rosbag::View frame_view;
+      std::set<std::uint32_t> wanted;
+      if (sink) {
+        if (sink->topic.empty())
+          frame_view.addQuery(bag, rosbag::TypeQuery(frame_type()));
+        else
+          frame_view.addQuery(bag, rosbag::TopicQuery(sink->topic));
+        check_frame_connections(path, bag, frame_view, sink->topic);
+        for (rosbag::View* v : {&view, &frame_view})
+          for (const auto* c : v->getConnections()) wanted.insert(c->id);
+      }
+      rosbag::View both;
+      if (sink)
+        both.addQuery(bag,
+                      [&](const rosbag::ConnectionInfo* c) { return wanted.count(c->id) > 0; });
+      const std::size_t first_frame = sink ? sink->frames.size() : 0;
+      std::int64_t frames_read = 0;
       std::vector<std::uint8_t> bytes;
+      ntk_sac::Frame frame;
       try {
-        for (const rosbag::MessageInstance& mi : view) {
-          if (!room()) break;
+        for (const rosbag::MessageInstance& mi : sink ? both : view) {
+          if (sink && mi.getDataType() == frame_type()) {
+            take_frame(path, frames_read++, mi, sink->image_size, std::uint32_t(b), bytes, frame,
+                       sink->frames);
+            continue;
+          }
+          if (!room()) {
+            if (sink) continue;
+            break;
+          }
           bytes.resize(mi.size());
           ros::serialization::OStream s(bytes.data(), std::uint32_t(bytes.size()));
           mi.write(s);
@@ -648,9 +703,13 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
         if (read == 0)
           throw BagError(path + ": no transition could be read on " + any_topic_text + " (" +
                          e.what() + ")");
+        if (sink)  // frames cannot be matched to transitions past a damage: nothing is kept
+          throw BagError(path + ": damaged after " + std::to_string(read) + " transitions (" +
+                         e.what() + "); a pixel bag is read whole or not at all");
         result.warnings.push_back(path + ": damaged after " + std::to_string(read) +
                                   " transitions (" + e.what() + "); read up to the damage");
       }
+      if (sink) check_frame_tasks(path, sink->frames, first_frame, result.transitions.front().task);
       continue;
     }
     // A bag that was never closed or was cut short has lost its index; a damaged one may lie.
@@ -669,6 +728,12 @@ ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOpt
                               " (`rosbag reindex` can repair the file)");
   }
   return result;
+}
+
+}  // namespace
+
+ReadResult read_transitions(const std::vector<std::string>& paths, const ReadOptions& options) {
+  return read_bags(paths, options, nullptr);
 }
 
 pretrain::Experience read_experience(const std::vector<std::string>& paths,
@@ -694,11 +759,6 @@ pretrain::Experience read_experience(const std::vector<std::string>& paths,
 
 namespace {
 
-const std::string& frame_type() {
-  static const std::string t = ros::message_traits::DataType<ntk_sac::Frame>::value();
-  return t;
-}
-
 // Whether every length field of a serialized ntk_sac/Frame (Header, task, episode, step,
 // sensor_msgs/Image) stays inside the message. ROS's deserializer resizes a vector to its length
 // field before it checks the bytes are there, so a damaged one would allocate up to 4 GiB.
@@ -722,25 +782,8 @@ bool frame_lengths_fit(const std::vector<std::uint8_t>& b) {
          skip_array();                                              // is_bigendian, step, data
 }
 
-// The frames of one bag (already read for its transitions, so a bag v2.0), each checked.
-void read_frames(const std::string& path, std::uint32_t source, const std::string& topic,
-                 const std::string& task, int image_size, std::vector<pretrain::Frame>& out) {
-  const std::string file = nn::read_regular_file(path);
-  const std::string problem = structure_problem(file.data(), file.data() + file.size());
-  if (!problem.empty())
-    throw BagError(path + ": its frames need a bag rosbag can read (" + problem +
-                   "); `rosbag reindex` can repair the file");
-  rosbag::Bag bag;
-  try {
-    bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw BagError(path + ": " + e.what());
-  }
-  rosbag::View view;
-  if (topic.empty())
-    view.addQuery(bag, rosbag::TypeQuery(frame_type()));
-  else
-    view.addQuery(bag, rosbag::TopicQuery(topic));
+void check_frame_connections(const std::string& path, rosbag::Bag& bag, rosbag::View& view,
+                             const std::string& topic) {
   if (view.size() == 0)
     throw BagError(path + ": no " + frame_type() + " frames " +
                    (topic.empty() ? "on any topic" : "on topic " + topic) +
@@ -755,44 +798,53 @@ void read_frames(const std::string& path, std::uint32_t source, const std::strin
       throw BagError(path + ": topic " + c->topic + " carries another definition of " +
                      frame_type() + " (md5sum " + c->md5sum + ", this build's is " + md5 + ")");
   }
-  std::int64_t index = 0;
-  std::vector<std::uint8_t> raw;
-  ntk_sac::Frame frame;
-  for (const rosbag::MessageInstance& mi : view) {
-    // The serialized bytes are read once, checked, then deserialized from that buffer.
-    raw.resize(mi.size());
-    ros::serialization::OStream raw_stream(raw.data(), std::uint32_t(raw.size()));
-    mi.write(raw_stream);
-    if (!frame_lengths_fit(raw))
-      throw BagError(path + ": frame message " + std::to_string(index) +
-                     " is damaged (a length beyond the message's " + std::to_string(raw.size()) +
-                     " bytes)");
-    try {
-      ros::serialization::IStream in(raw.data(), std::uint32_t(raw.size()));
-      ros::serialization::deserialize(in, frame);
-    } catch (const std::exception& e) {
-      throw BagError(path + ": frame message " + std::to_string(index) + " is damaged (" +
-                     e.what() + ")");
-    }
-    const auto fail = [&](const std::string& what) {
-      throw BagError(path + ": frame message " + std::to_string(index) + " (episode " +
-                     std::to_string(frame.episode) + ", step " + std::to_string(frame.step) + ") " +
-                     what);
-    };
-    const auto& im = frame.image;
-    if (frame.task != task)
-      fail("is of task '" + frame.task + "', the transitions of '" + task + "'");
-    if (im.encoding != "rgb8") fail("has encoding '" + im.encoding + "', expected rgb8");
-    if (int(im.width) != image_size || int(im.height) != image_size)
-      fail("is " + std::to_string(im.width) + "x" + std::to_string(im.height) + ", expected " +
-           std::to_string(image_size) + "x" + std::to_string(image_size));
-    if (im.step != im.width * 3 || im.data.size() != std::size_t(im.step) * im.height)
-      fail("has a row step of " + std::to_string(im.step) + " and " +
-           std::to_string(im.data.size()) + " bytes, expected " + std::to_string(im.width * 3) +
-           " and " + std::to_string(std::size_t(im.width) * 3 * im.height));
-    out.push_back(from_message(frame, source));
-    ++index;
+}
+
+// Frame message `index` of the bag, checked, into `out`. The serialized bytes are read once,
+// checked, then deserialized from that buffer (`raw` and `frame` are the caller's, reused).
+void take_frame(const std::string& path, std::int64_t index, const rosbag::MessageInstance& mi,
+                int image_size, std::uint32_t source, std::vector<std::uint8_t>& raw,
+                ntk_sac::Frame& frame, std::vector<pretrain::Frame>& out) {
+  raw.resize(mi.size());
+  ros::serialization::OStream raw_stream(raw.data(), std::uint32_t(raw.size()));
+  mi.write(raw_stream);
+  if (!frame_lengths_fit(raw))
+    throw BagError(path + ": frame message " + std::to_string(index) +
+                   " is damaged (a length beyond the message's " + std::to_string(raw.size()) +
+                   " bytes)");
+  try {
+    ros::serialization::IStream in(raw.data(), std::uint32_t(raw.size()));
+    ros::serialization::deserialize(in, frame);
+  } catch (const std::exception& e) {
+    throw BagError(path + ": frame message " + std::to_string(index) + " is damaged (" + e.what() +
+                   ")");
   }
+  const auto fail = [&](const std::string& what) {
+    throw BagError(path + ": frame message " + std::to_string(index) + " (episode " +
+                   std::to_string(frame.episode) + ", step " + std::to_string(frame.step) + ") " +
+                   what);
+  };
+  const auto& im = frame.image;
+  if (im.encoding != "rgb8") fail("has encoding '" + im.encoding + "', expected rgb8");
+  if (int(im.width) != image_size || int(im.height) != image_size)
+    fail("is " + std::to_string(im.width) + "x" + std::to_string(im.height) + ", expected " +
+         std::to_string(image_size) + "x" + std::to_string(image_size));
+  if (im.step != im.width * 3 || im.data.size() != std::size_t(im.step) * im.height)
+    fail("has a row step of " + std::to_string(im.step) + " and " + std::to_string(im.data.size()) +
+         " bytes, expected " + std::to_string(im.width * 3) + " and " +
+         std::to_string(std::size_t(im.width) * 3 * im.height));
+  out.push_back(from_message(frame, source));
+}
+
+// The frames of one bag, from `first` on, are of the transitions' task.
+void check_frame_tasks(const std::string& path, const std::vector<pretrain::Frame>& frames,
+                       std::size_t first, const std::string& task) {
+  for (std::size_t k = first; k < frames.size(); ++k)
+    if (frames[k].task != task)
+      throw BagError(path + ": frame message " + std::to_string(k - first) + " (episode " +
+                     std::to_string(frames[k].episode) + ", step " +
+                     std::to_string(frames[k].step) + ") is of task '" + frames[k].task +
+                     "', the transitions of '" + task + "'");
 }
 
 }  // namespace
@@ -801,16 +853,13 @@ pretrain::PixelExperience read_pixel_experience(const std::vector<std::string>& 
                                                 const ReadOptions& options, int frame_stack,
                                                 int image_size, const std::string& frame_topic,
                                                 std::vector<std::string>* warnings) {
-  ReadResult r = read_transitions(paths, options);
-  std::vector<pretrain::Frame> frames;
-  for (std::size_t b = 0; b < paths.size(); ++b)
-    read_frames(paths[b], std::uint32_t(b), frame_topic, r.transitions.front().task, image_size,
-                frames);
+  FrameSink sink{frame_topic, image_size, {}};
+  ReadResult r = read_bags(paths, options, &sink);
   std::string names;
   for (const auto& p : paths) names += (names.empty() ? "" : ", ") + p;
   pretrain::PixelExperience e;
   try {
-    e = pretrain::make_pixel_experience(r.transitions, frames, frame_stack, image_size);
+    e = pretrain::make_pixel_experience(r.transitions, sink.frames, frame_stack, image_size);
   } catch (const std::invalid_argument& err) {
     throw BagError(names + ": " + err.what());
   }

@@ -196,5 +196,44 @@ TEST_F(PixelBagTest, MissingFrameNamesTheTransition) {
   EXPECT_CONTAINS(err, "transition 2 (episode 0, step 2) has no frame of step 2");
 }
 
+TEST_F(PixelBagTest, FramesOfAnotherTaskAreRefused) {
+  write_pixel_bag(path("mixed.bag"), 1, 3, [](pretrain::Frame& f) {
+    if (f.step == 2) f.task = "cheetah_run";
+  });
+  EXPECT_CONTAINS(error_of([&] { read_pixel_experience({path("mixed.bag")}, {}, 3, kSize); }),
+                  path("mixed.bag") + ": frame message 2 (episode 0, step 2) is of task " +
+                      "'cheetah_run', the transitions of 'cartpole_swingup'");
+}
+
+TEST_F(PixelBagTest, MaxTransitionsReadsTheFirstOnesWithTheirFrames) {
+  write_pixel_bag(path("p.bag"), 2, 4);
+  ReadOptions first_five;
+  first_five.max_transitions = 5;
+  const auto e = read_pixel_experience({path("p.bag")}, first_five, 3, kSize);
+  EXPECT_EQ(e.states.num_transitions(), 5);
+  std::vector<float> obs(std::size_t(e.observation_size()));
+  e.observation(4, obs.data());  // episode 1, step 0: its stack is three of frame (1, 0)
+  EXPECT_EQ(obs[0], float(frame(1, 0).rgb[0]) / 255.f);
+}
+
+TEST_F(PixelBagTest, AnUnindexedPixelBagIsRefusedWithTheRepair) {
+  // Cut before its index (a recorder killed): transitions could be recovered, frames are not.
+  {
+    TransitionBagWriter w(path("p.bag"), kDefaultTopic, 0.01, 256);  // small chunks
+    for (std::uint32_t s = 0; s < 8; ++s) {
+      w.write(frame(0, s));
+      w.write(transition(0, s));
+    }
+    w.close();
+  }
+  std::stringstream bytes;
+  bytes << std::ifstream(path("p.bag"), std::ios::binary).rdbuf();
+  std::ofstream(path("cut.bag"), std::ios::binary) << bytes.str().substr(0, bytes.str().size() / 2);
+  EXPECT_EQ(read_transitions({path("cut.bag")}).warnings.size(), 1u);
+  const auto err = error_of([&] { read_pixel_experience({path("cut.bag")}, {}, 3, kSize); });
+  EXPECT_CONTAINS(err, path("cut.bag") + ": its frames need a bag rosbag can read (");
+  EXPECT_CONTAINS(err, "`rosbag reindex` can repair the file");
+}
+
 }  // namespace
 }  // namespace ntk_sac::bag
