@@ -70,20 +70,6 @@ void run_pair(bool parallel, F1&& f1, F2&& f2) {
   }
 }
 
-void add_adam(nn::SafeTensors& st, const std::string& name, const nn::Adam<float>& opt) {
-  const auto n = std::int64_t(opt.first_moment().size());
-  st.add(name + ".exp_avg", {n}, opt.first_moment().data());
-  st.add(name + ".exp_avg_sq", {n}, opt.second_moment().data());
-  st.metadata[name + ".step"] = std::to_string(opt.steps());
-}
-
-void read_adam(const nn::SafeTensors& st, const std::string& name, nn::Adam<float>& opt) {
-  const auto n = std::int64_t(opt.first_moment().size());
-  st.read(name + ".exp_avg", {n}, opt.first_moment().data());
-  st.read(name + ".exp_avg_sq", {n}, opt.second_moment().data());
-  opt.set_steps(metadata_integer(st, name + ".step", 0, std::int64_t(1) << 53));
-}
-
 }  // namespace
 
 SacAgent::SacAgent(int obs_dim, int action_dim, const SacConfig& config, std::uint64_t seed,

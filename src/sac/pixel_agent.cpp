@@ -5,6 +5,7 @@
 
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
+#include "ntk_sac/sac/metadata.h"
 
 namespace ntk_sac::sac {
 namespace {
@@ -121,20 +122,6 @@ void read_net(const nn::SafeTensors& st, nn::Network<float>& net, const std::str
   auto params = net.parameters();
   for (const auto& p : net.named_parameters(prefix))
     st.read(p.name, p.shape, params.data() + p.offset);
-}
-
-void add_adam(nn::SafeTensors& st, const std::string& name, const nn::Adam<float>& opt) {
-  const auto n = std::int64_t(opt.first_moment().size());
-  st.add(name + ".exp_avg", {n}, opt.first_moment().data());
-  st.add(name + ".exp_avg_sq", {n}, opt.second_moment().data());
-  st.metadata[name + ".step"] = std::to_string(opt.steps());
-}
-
-void read_adam(const nn::SafeTensors& st, const std::string& name, nn::Adam<float>& opt) {
-  const auto n = std::int64_t(opt.first_moment().size());
-  st.read(name + ".exp_avg", {n}, opt.first_moment().data());
-  st.read(name + ".exp_avg_sq", {n}, opt.second_moment().data());
-  opt.set_steps(std::stoll(st.meta(name + ".step")));
 }
 
 const PixelSacConfig& validated(const PixelSacConfig& c) {

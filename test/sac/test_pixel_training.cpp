@@ -168,6 +168,33 @@ TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
   fs::remove_all(b);
 }
 
+// An edited optimiser step count in the checkpoint (here negative, or not a number) stops the
+// resume, naming the file and the key, as the state agent's does.
+TEST(PixelTraining, CheckpointOptimizerStepsOutOfRangeAreRefused) {
+  const fs::path dir = fresh_dir("metadata");
+  TrainConfig c = tiny_pixel_run(dir);
+  c.steps = 60;
+  ASSERT_TRUE(session(c));
+  const std::string path = (dir / "checkpoint.safetensors").string();
+  const nn::SafeTensors good = nn::load_safetensors(path);
+  c.steps = 80;
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+           {"critic_optimizer.step", "-3"},
+           {"encoder_optimizer.step", "x"},
+           {"decoder_optimizer.step", "99999999999999999999"},
+       }) {
+    nn::SafeTensors bad = good;
+    bad.metadata[key] = value;
+    nn::save_safetensors(path, bad);
+    const std::string error = error_of([&] { session(c); });
+    EXPECT_NE(error.find(key), std::string::npos) << key << " = " << value << ": " << error;
+    EXPECT_NE(error.find(path), std::string::npos) << key << " = " << value << ": " << error;
+  }
+  nn::save_safetensors(path, good);
+  EXPECT_TRUE(session(c));
+  fs::remove_all(dir);
+}
+
 TEST(PixelTraining, BadInputIsRefusedBeforeAnyWork) {
   const fs::path pixel_dir = fresh_dir("bad_pixel"), state_dir = fresh_dir("bad_state");
   TrainConfig pixel = tiny_pixel_run(pixel_dir);
