@@ -6,6 +6,7 @@
 // A run's steps are this tool's own commands (collect, pretrain, train) started as processes, so
 // each leaves the files it always leaves, and an interrupted run resumes where it stopped.
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -67,10 +68,17 @@ std::string self() { return fs::read_symlink("/proc/self/exe").string(); }
 
 std::string absolute(const std::string& path) { return fs::absolute(path).lexically_normal(); }
 
-// Starts `args` with stdout (if `out` is given) and stderr appended to `log`.
+// Starts `args` with stdout (if `out` is given) and stderr appended to `log`. The child gets a
+// process group of its own, so that a Ctrl-C (SIGINT to the terminal's foreground group) reaches
+// it once, forwarded by this process: a second SIGINT would end a `train` before its checkpoint.
+// It dies with this process (PR_SET_PDEATHSIG), as it would in one group with it.
 pid_t start(const std::vector<std::string>& args, const fs::path& log, const fs::path& out = {}) {
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid == 0) {
+    setpgid(0, 0);
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) _exit(127);  // the parent died before prctl
     signal(SIGINT, SIG_DFL);
     FILE* l = std::fopen(log.c_str(), "a");
     if (l) {

@@ -14,19 +14,29 @@ study=$repo/test/study/small_study.yaml
 source "$repo/test/cli/checks.sh"
 checks_begin study_test
 
-# 1. study run, interrupted once it is training, then resumed.
-"$bin" study run "$study" --dir "$tmp/a" --jobs 2 --progress-seconds 1 >"$tmp/run1.log" 2>&1 &
+# 1. study run, interrupted once it is training, as Ctrl-C does (SIGINT to the whole process
+# group), then resumed. Each train gets the SIGINT once and saves its checkpoint.
+setsid "$bin" study run "$study" --dir "$tmp/a" --jobs 2 --progress-seconds 1 >"$tmp/run1.log" 2>&1 &
 pid=$!
 for _ in $(seq 1 400); do
   rows=$(cat "$tmp"/a/cartpole_balance/*/seed*/train/train.csv 2>/dev/null | wc -l)
   [ "$rows" -ge 6 ] && break
   sleep 0.02
 done
-kill -INT $pid
+kill -INT -- -"$(ps -o pgid= $pid | tr -d ' ')"
 wait $pid
 status=$?
 if [ $status -eq 130 ]; then pass "study run interrupted (exit 130)"; else
   fail "interrupted study run: exit $status, expected 130"; cat "$tmp/run1.log" >&2; fi
+saved=0 lost=0
+for log in "$tmp"/a/cartpole_balance/*/seed*/log.txt; do
+  [ -e "${log%log.txt}done" ] || ! grep -q "^\$ .* train " "$log" && continue
+  if tail -n 1 "$log" | grep -q "^interrupted at step .*: checkpoint saved"; then saved=$((saved + 1))
+  else lost=$((lost + 1)); fi
+done
+if [ $saved -gt 0 ] && [ $lost -eq 0 ] && [ -z "$(find "$tmp/a" -name '*.tmp.*')" ]; then
+  pass "Ctrl-C: each of the $saved trains under way saved its checkpoint"; else
+  fail "Ctrl-C: $saved trains saved a checkpoint, $lost did not"; tail -n 2 "$tmp"/a/cartpole_balance/*/seed*/log.txt >&2; fi
 # 1b. Then SIGKILL (a machine going down) once the runs are past their SIGINT checkpoints: each
 # resumed run drops its rows past its checkpoint and redoes them (section 2 checks the curves).
 last_steps() { for f in "$tmp"/a/cartpole_balance/*/seed*/train/train.csv; do tail -1 "$f"; done |
