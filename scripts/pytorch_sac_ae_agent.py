@@ -15,7 +15,6 @@ are agent steps (frames), each action_repeat control steps. Needs python3-torch 
 import collections
 import os
 import sys
-import threading
 
 import numpy as np
 import rospy
@@ -40,7 +39,6 @@ class PixelNode(Node):
         self.frames = collections.deque(maxlen=self.frame_stack)
         self.images = collections.deque(maxlen=32)  # a resent observation finds its frame here
         self.pending = collections.deque()  # observations waiting for their frames, in order
-        self.lock = threading.Lock()  # rospy calls each subscriber's callbacks in its own thread
         super().__init__()
         rospy.Subscriber("camera/image_raw", Image, self.on_image, queue_size=10, tcp_nodelay=True)
 

@@ -11,13 +11,16 @@ that ntk_sac misses is a property of the settings, not of ntk_sac's SAC.
   roslaunch ntk_sac pytorch_reference.launch task:=cartpole_balance steps:=30000 seed:=1 \
       out:=/tmp/torch_balance_s1
 Writes OUT/eval.csv with the columns of `ntk_sac train` (step, mean_return, return_1..E).
-After each evaluation the whole learner is saved in OUT (resume.pt: networks, optimisers, counters,
-generator states; replay/: the transitions since the previous save); started again on the same
-OUT, the agent goes on from there (the simulator starts a new episode, so later episodes start
-from other states than an uninterrupted run's). Needs Debian's python3-torch and python3-rospy.
+After each evaluation, and on shutdown (roslaunch's SIGINT, Ctrl-C), the whole learner is saved in
+OUT (resume.pt: networks, optimisers, counters, generator states; replay/: the transitions since
+the previous save); started again on the same OUT, the agent goes on from there (the simulator
+starts a new episode, so later episodes start from other states than an uninterrupted run's; the
+first one ends where the saved episode would have, so evaluations keep their steps; an evaluation
+cut by the shutdown is run again first). Needs Debian's python3-torch and python3-rospy.
 """
 import math
 import os
+import threading
 import time
 
 import numpy as np
@@ -174,6 +177,9 @@ class Replay:
 
 class Node:
     def __init__(self):
+        # rospy calls each subscriber's callbacks in a thread of its own, and the shutdown hook in
+        # another: one lock keeps the learner whole; reentrant, as finish() runs the hook inside.
+        self.lock = threading.RLock()
         self.steps = rospy.get_param("~steps", 30000)
         self.seed_steps = rospy.get_param("~num_seed_steps", 5000)
         self.eval_every = rospy.get_param("~eval_every", 5000)
@@ -189,6 +195,8 @@ class Node:
         self.agent = self.buf = None
         self.step = 0          # training steps taken
         self.prev = None       # (obs, action) awaiting its reward and next observation
+        self.episode_step = 0  # training steps into the current episode
+        self.cut_after = None  # resumed mid-episode: that episode's steps left (see handle)
         self.evaluating = 0    # evaluation episodes still to run
         self.eval_returns, self.ret = [], 0.0
         self.next_eval = self.eval_every  # evaluate after the episode in which step passes it
@@ -202,6 +210,7 @@ class Node:
         self.pub = rospy.Publisher("action", Action, queue_size=10)
         rospy.Subscriber("task_info", TaskInfo, self.on_info, queue_size=1)
         rospy.Subscriber("observation", Observation, self.on_obs, queue_size=10, tcp_nodelay=True)
+        rospy.on_shutdown(self.on_shutdown)
 
     def run_settings(self):
         """What a resumed run must share with the run it continues (steps may grow)."""
@@ -241,6 +250,7 @@ class Node:
                     self.finish("a different run in out")
                     return
             self.task = task
+            self.episode_length = msg.episode_length
             self.open_csv()
             self.agent, self.buf = self.make_agent(msg)
             if self.saved is not None:
@@ -267,6 +277,10 @@ class Node:
             self.finish("a cut replay")
             return
         self.step, self.next_eval = saved["step"], saved["next_eval"]
+        if saved.get("evaluation_due"):  # saved on shutdown during an evaluation: run it again
+            self.evaluating = self.eval_episodes
+        if saved.get("episode_step", 0) > 0:  # saved on shutdown inside a training episode
+            self.cut_after = self.episode_length - saved["episode_step"]
         self.elapsed_before = saved["elapsed"]
         torch.set_rng_state(saved["torch_rng"])
         np.random.set_state(saved["numpy_rng"])
@@ -274,7 +288,8 @@ class Node:
                       self.resume_file, self.buf.size)
 
     def save(self):
-        """The learner after an evaluation; the replay since the last save as one more part."""
+        """The learner (after an evaluation, or on shutdown); the replay since the last save as
+        one more part."""
         before = self.saved["replay_size"] if self.saved is not None else 0
         parts = self.saved["replay_parts"] if self.saved is not None else []
         if self.buf.size > before:
@@ -285,7 +300,8 @@ class Node:
                       "replay_parts": parts,
                       "elapsed": self.elapsed(), "torch_rng": torch.get_rng_state(),
                       "numpy_rng": np.random.get_state(), "settings": self.run_settings(),
-                      "task": self.task}
+                      "task": self.task, "evaluation_due": self.evaluating > 0,
+                      "episode_step": self.episode_step}
         torch.save(self.saved, self.resume_file + ".tmp")
         os.replace(self.resume_file + ".tmp", self.resume_file)
 
@@ -293,8 +309,22 @@ class Node:
         return self.elapsed_before + time.time() - self.start
 
     def on_obs(self, msg):
-        if self.agent is not None and not self.finished and not self.resend(msg):
-            self.handle(msg, np.asarray(msg.observation, np.float32))
+        with self.lock:
+            if self.agent is not None and not self.finished and not self.resend(msg):
+                self.handle(msg, np.asarray(msg.observation, np.float32))
+
+    def on_shutdown(self):
+        """A shutdown before the budget's end (SIGINT): what was learned since the last save is
+        saved, once the observation being handled is done with."""
+        with self.lock:
+            if self.agent is None or self.finished:
+                return
+            self.finished = True
+            if self.saved is None or self.step > self.saved["step"]:
+                self.save()
+                rospy.loginfo("pytorch_sac_agent: saved at step %d on shutdown to %s%s", self.step,
+                              self.resume_file, " (the evaluation will be run again)"
+                              if self.evaluating else "")
 
     def resend(self, msg):
         """sim_node resends an observation it got no action for (resend_period): answer again."""
@@ -320,6 +350,15 @@ class Node:
             if not self.finished:
                 self.reset_simulator()
             return
+        if not self.evaluating and self.cut_after is not None and self.episode_step >= self.cut_after:
+            # The first episode after a resume mid-episode ends where the saved one would have,
+            # so that later episodes, and the evaluations after them, fall on the steps of an
+            # uninterrupted run.
+            self.cut_after = None
+            self.episode_end()
+            if not self.finished:
+                self.reset_simulator()
+            return
         updates, step = 0, self.step
         if self.evaluating:
             action = self.agent.act(obs, True)
@@ -331,6 +370,7 @@ class Node:
                 updates = self.agent.updates_at(self.step)
             self.prev = (obs, action)
             self.step += 1
+            self.episode_step += 1
         self.answered = (msg.episode, msg.step)
         self.last_action = Action(episode=msg.episode, step=msg.step, action=action.tolist())
         # The action is chosen before the updates (pytorch_sac's order); published first, the
@@ -371,6 +411,7 @@ class Node:
 
     def episode_end(self):
         self.prev = None
+        self.episode_step = 0
         if self.evaluating:
             self.eval_returns.append(self.ret)
             self.evaluating -= 1
