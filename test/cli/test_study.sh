@@ -15,7 +15,7 @@ source "$repo/test/cli/checks.sh"
 checks_begin study_test
 
 # 1. study run, interrupted once it is training, as Ctrl-C does (SIGINT to the whole process
-# group), then resumed. Each train gets the SIGINT once and saves its checkpoint.
+# group), then resumed.
 setsid "$bin" study run "$study" --dir "$tmp/a" --jobs 2 --progress-seconds 1 >"$tmp/run1.log" 2>&1 &
 pid=$!
 for _ in $(seq 1 400); do
@@ -28,15 +28,6 @@ wait $pid
 status=$?
 if [ $status -eq 130 ]; then pass "study run interrupted (exit 130)"; else
   fail "interrupted study run: exit $status, expected 130"; cat "$tmp/run1.log" >&2; fi
-saved=0 lost=0
-for log in "$tmp"/a/cartpole_balance/*/seed*/log.txt; do
-  [ -e "${log%log.txt}done" ] || ! grep -q "^\$ .* train " "$log" && continue
-  if tail -n 1 "$log" | grep -q "^interrupted at step .*: checkpoint saved"; then saved=$((saved + 1))
-  else lost=$((lost + 1)); fi
-done
-if [ $saved -gt 0 ] && [ $lost -eq 0 ] && [ -z "$(find "$tmp/a" -name '*.tmp.*')" ]; then
-  pass "Ctrl-C: each of the $saved trains under way saved its checkpoint"; else
-  fail "Ctrl-C: $saved trains saved a checkpoint, $lost did not"; tail -n 2 "$tmp"/a/cartpole_balance/*/seed*/log.txt >&2; fi
 # 1b. Then SIGKILL (a machine going down) once the runs are past their SIGINT checkpoints: each
 # resumed run drops its rows past its checkpoint and redoes them (section 2 checks the curves).
 last_steps() { for f in "$tmp"/a/cartpole_balance/*/seed*/train/train.csv; do tail -1 "$f"; done |
@@ -54,6 +45,32 @@ wait $pid 2>/dev/null
 unfinished=$((4 - $(ls "$tmp"/a/cartpole_balance/*/seed*/done 2>/dev/null | wc -l)))
 [ -n "$pgid" ] && [ $unfinished -gt 0 ] && pass "study run killed with $unfinished runs unfinished" ||
   fail "the study ended before its SIGKILL"
+# 1c. Ctrl-C while trains are under way, on a longer copy of the study (the small one's trains can
+# end between two looks): each train gets the SIGINT once and saves its checkpoint.
+sed 's/^steps: 2500/steps: 20000/' "$study" >"$tmp/long.yaml"
+setsid "$bin" study run "$tmp/long.yaml" --dir "$tmp/long" --jobs 2 >"$tmp/long.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 1000); do
+  training=0
+  for d in "$tmp"/long/cartpole_balance/*/seed*; do
+    [ -e "$d/done" ] || [ "$(cat "$d/train/train.csv" 2>/dev/null | wc -l)" -lt 3 ] ||
+      training=$((training + 1))
+  done
+  [ $training -gt 0 ] && break
+  sleep 0.02
+done
+kill -INT -- -"$(ps -o pgid= $pid | tr -d ' ')"
+wait $pid
+saved=0 lost=0
+for log in "$tmp"/long/cartpole_balance/*/seed*/log.txt; do
+  [ -e "${log%log.txt}done" ] || ! grep -q "^\$ .* train " "$log" && continue
+  if tail -n 1 "$log" | grep -q "^interrupted at step .*: checkpoint saved"; then saved=$((saved + 1))
+  else lost=$((lost + 1)); fi
+done
+if [ $saved -gt 0 ] && [ $lost -eq 0 ] && [ -z "$(find "$tmp/long" -name '*.tmp.*')" ]; then
+  pass "Ctrl-C: each of the $saved trains under way saved its checkpoint"; else
+  fail "Ctrl-C: $saved trains saved a checkpoint, $lost did not"; tail -n 2 "$tmp"/long/cartpole_balance/*/seed*/log.txt >&2; fi
+rm -rf "$tmp/long"
 if "$bin" study run "$study" --dir "$tmp/a" --jobs 2 >"$tmp/run2.log" 2>&1; then
   pass "study run resumed to the end"; else fail "resumed study run"; cat "$tmp/run2.log" >&2; fi
 grep -q "ETA" "$tmp/run2.log" && pass "progress lines with ETA" || fail "no progress/ETA line"
