@@ -91,8 +91,9 @@ function(ntk_sac_ros_target target)
   target_include_directories(${target} SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
 endfunction()
 
-# Support: atomic output files, used by every subsystem that writes.
-add_library(ntk_sac_support src/support/atomic_file.cpp src/support/duration.cpp)
+# Support: atomic output files, checked input files and durations, used by every subsystem.
+add_library(ntk_sac_support src/support/atomic_file.cpp src/support/duration.cpp
+  src/support/files.cpp)
 ntk_sac_core_target(ntk_sac_support)
 
 # Neural networks: layers over one parameter buffer, optimisers, checkpoints.
@@ -205,6 +206,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(graph_test agent_node agent_vs_cli camera pipeline pixel_agent pretrain_node sim_node)
     add_rostest_gtest(rostest_${graph_test} test/ros/${graph_test}.test test/ros/${graph_test}.cpp)
     target_link_libraries(rostest_${graph_test} ntk_sac_ros ${GTEST_LIBRARIES})
+    target_include_directories(rostest_${graph_test} PRIVATE test)
     ntk_sac_ros_target(rostest_${graph_test})
     foreach(node ${nodes})
       add_dependencies(rostest_${graph_test} ntk_sac_${node})

@@ -28,10 +28,10 @@ for d in pluginlib class_loader ament_index_cpp rcpputils rcutils xmlrpcpp; do f
 links=(-L"$lib" -Wl,-rpath,"$lib")
 # target: the sources under test (instrumented), then the libraries for the rest.
 declare -A sources=(
-  [safetensors]="src/nn/safetensors.cpp src/nn/files.cpp src/sac/critic.cpp"
-  [bag]="src/bag/transition_bag.cpp src/nn/files.cpp"
-  [config]="src/pretrain/pretrainer.cpp src/sac/settings.cpp src/nn/files.cpp"
-  [study]="src/study/study.cpp src/nn/files.cpp")
+  [safetensors]="src/nn/safetensors.cpp src/support/files.cpp src/sac/critic.cpp"
+  [bag]="src/bag/transition_bag.cpp src/support/files.cpp"
+  [config]="src/pretrain/pretrainer.cpp src/sac/settings.cpp src/support/files.cpp"
+  [study]="src/study/study.cpp src/support/files.cpp")
 declare -A libraries=(
   [safetensors]="-lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support"
   [bag]="-lntk_sac_pretrain -lntk_sac_sac -lntk_sac_ntk -lntk_sac_tasks -lntk_sac_nn -lntk_sac_support -lrosbag_storage

@@ -13,7 +13,7 @@
 #include <optional>
 #include <set>
 
-#include "ntk_sac/nn/files.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::bag {
@@ -618,8 +618,8 @@ ReadResult read_bags(const std::vector<std::string>& paths, const ReadOptions& o
     if (!fs::exists(path)) throw BagError(path + ": no such bag file");
     std::string file;
     try {
-      file = nn::read_regular_file(path);
-    } catch (const nn::FileError& e) {
+      file = support::read_regular_file(path);
+    } catch (const support::FileError& e) {
       throw BagError(e.what());
     }
     static const char magic[] = "#ROSBAG V2.0\n";
@@ -869,7 +869,7 @@ pretrain::PixelExperience read_pixel_experience(const std::vector<std::string>& 
 
 bool has_frames(const std::string& path) {
   try {
-    const std::string file = nn::read_regular_file(path);
+    const std::string file = support::read_regular_file(path);
     // structure_problem() walks records after the magic: anything else is not a bag.
     if (file.size() < 13 || std::memcmp(file.data(), "#ROSBAG V2.0\n", 13) != 0 ||
         !structure_problem(file.data(), file.data() + file.size()).empty())

@@ -12,7 +12,7 @@
 #include <set>
 #include <sstream>
 
-#include "ntk_sac/nn/files.h"
+#include "ntk_sac/support/files.h"
 
 namespace ntk_sac::nn {
 namespace {
@@ -267,8 +267,8 @@ nlohmann::json parse_header(const std::string& path, const std::string& text) {
 
 SafeTensors load_safetensors(const std::string& path) {
   try {
-    return parse_safetensors(read_regular_file(path), path);
-  } catch (const FileError& e) {
+    return parse_safetensors(support::read_regular_file(path), path);
+  } catch (const support::FileError& e) {
     throw CheckpointError(e.what());
   }
 }

@@ -13,9 +13,9 @@
 #include <stdexcept>
 #include <utility>
 
-#include "ntk_sac/nn/files.h"
 #include "ntk_sac/pretrain/objective.h"
 #include "ntk_sac/pretrain/pixel_critic.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::pretrain {
@@ -75,8 +75,8 @@ bool apply_task_preset(const std::string& task, PretrainConfig& config,
   if (!std::filesystem::exists(path)) return false;
   std::string text;
   try {
-    text = nn::read_regular_file(path, kMaxPresetBytes);
-  } catch (const nn::FileError& e) {
+    text = support::read_regular_file(path, kMaxPresetBytes);
+  } catch (const support::FileError& e) {
     throw std::invalid_argument(e.what());
   }
   apply_preset_text(text, path, config);

@@ -15,6 +15,7 @@
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/support/duration.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::sac {
@@ -52,13 +53,6 @@ std::int64_t integer(const std::string& key, const std::string& s, std::int64_t 
     throw nn::CheckpointError(key + " = '" + s + "' is not an integer in [" + std::to_string(lo) +
                               ", " + std::to_string(hi) + "]");
   return v;
-}
-
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // Whole files are written next to their place and renamed: a reader never sees half a file.
@@ -175,7 +169,7 @@ std::optional<TrainConfig> TrainingLoop::saved_config(const std::string& out) {
   if (out.empty()) return std::nullopt;
   const fs::path path = fs::path(out) / "config.yaml";
   if (!fs::exists(path)) return std::nullopt;
-  return train_config_from_yaml(read_file(path));
+  return train_config_from_yaml(support::read_regular_file(path.string()));
 }
 
 std::string TrainingLoop::checkpoint_path() const {

@@ -11,9 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "ntk_sac/nn/files.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/support/atomic_file.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::study {
@@ -295,8 +295,8 @@ StudyFile parse_study(const std::string& text, const std::string& source) {
 
 StudyFile load_study(const std::string& path) {
   try {
-    return parse_study(nn::read_regular_file(path, 1 << 20), path);
-  } catch (const nn::FileError& e) {
+    return parse_study(support::read_regular_file(path, 1 << 20), path);
+  } catch (const support::FileError& e) {
     throw std::invalid_argument(std::string("cannot read study file: ") + e.what());
   }
 }

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "../sac/tiny_pixel_run.h"
+#include "common/run_files.h"
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/pretrain/pixel_critic.h"
@@ -55,13 +56,6 @@ void run(const TrainConfig& c) {
   auto task = tasks::make_task(c.task);
   TrainingLoop loop(c, shape_of(*task, c.task, 1));
   ASSERT_TRUE(run_in_process(loop, *task));
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 std::vector<std::vector<double>> rows(const fs::path& csv) {
@@ -115,9 +109,10 @@ TEST(NtkMonitor, MonitoringChangesNothingElseAndSurvivesResume) {
   run(tiny(off, 0));
   run(tiny(on, 300));
   EXPECT_FALSE(fs::exists(off / "ntk.csv"));
-  EXPECT_EQ(read(off / "eval.csv"), read(on / "eval.csv"));
-  EXPECT_EQ(read(off / "train.csv"), read(on / "train.csv"));
-  EXPECT_EQ(read(off / "critic.safetensors"), read(on / "critic.safetensors"));
+  EXPECT_EQ(test::read_file(off / "eval.csv"), test::read_file(on / "eval.csv"));
+  EXPECT_EQ(test::read_file(off / "train.csv"), test::read_file(on / "train.csv"));
+  EXPECT_EQ(test::read_file(off / "critic.safetensors"),
+            test::read_file(on / "critic.safetensors"));
   {  // interrupted between two rows, then resumed: the same ntk.csv
     auto task = tasks::make_task("cartpole_balance");
     TrainingLoop loop(tiny(resumed, 300), shape_of(*task, "cartpole_balance", 1));
@@ -125,8 +120,9 @@ TEST(NtkMonitor, MonitoringChangesNothingElseAndSurvivesResume) {
   }
   EXPECT_EQ(rows(resumed / "ntk.csv").size(), 2u);  // updates 0 and 300
   run(tiny(resumed, 300));
-  EXPECT_EQ(read(on / "ntk.csv"), read(resumed / "ntk.csv"));
-  EXPECT_EQ(read(on / "ntk_probe.safetensors"), read(resumed / "ntk_probe.safetensors"));
+  EXPECT_EQ(test::read_file(on / "ntk.csv"), test::read_file(resumed / "ntk.csv"));
+  EXPECT_EQ(test::read_file(on / "ntk_probe.safetensors"),
+            test::read_file(resumed / "ntk_probe.safetensors"));
   for (const auto& d : {off, on, resumed}) fs::remove_all(d);
 }
 

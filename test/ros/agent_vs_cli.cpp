@@ -14,12 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "common/run_files.h"
 #include "graph_helpers.h"
 #include "ntk_sac/TrainStats.h"
 #include "ntk_sac/Transition.h"
 #include "ntk_sac/bag/transition_bag.h"
 #include "ntk_sac/nn/safetensors.h"
-#include "run_files.h"
 
 namespace fs = std::filesystem;
 

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "common/run_files.h"
 #include "graph_helpers.h"
 #include "ntk_sac/EpisodeStats.h"
 #include "ntk_sac/NtkStats.h"
@@ -33,7 +34,6 @@
 #include "ntk_sac/pretrain/experience.h"
 #include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/tasks/image.h"
-#include "run_files.h"
 
 namespace fs = std::filesystem;
 using ntk_sac::test::Collector;

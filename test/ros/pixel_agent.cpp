@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "common/run_files.h"
 #include "graph_helpers.h"
 #include "ntk_sac/nn/safetensors.h"
-#include "run_files.h"
 
 namespace fs = std::filesystem;
 

@@ -4,9 +4,9 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
+#include "common/run_files.h"
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
@@ -22,20 +22,6 @@ fs::path fresh_dir(const std::string& name) {
                        ("ntk_sac_test_pixels_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string without_wall_time(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
 }
 
 std::unique_ptr<tasks::Task> task_for(TrainConfig& c) {
@@ -94,17 +80,17 @@ TEST(PixelTraining, StartsFromAPixelCriticFile) {
 TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   const fs::path dir = fresh_dir("run");
   ASSERT_TRUE(session(tiny_pixel_run(dir)));
-  std::istringstream eval(read(dir / "eval.csv"));
+  std::istringstream eval(test::read_file(dir / "eval.csv"));
   std::string line;
   std::getline(eval, line);
   EXPECT_EQ(line, "step,mean_return,return_1");
   std::vector<long> steps;
   while (std::getline(eval, line)) steps.push_back(std::stol(line));
   EXPECT_EQ(steps, (std::vector<long>{125, 250, 300}));
-  EXPECT_NE(read(dir / "config.yaml").find("action_repeat: 8"), std::string::npos);
-  EXPECT_NE(read(dir / "config.yaml").find("pixels: true"), std::string::npos);
+  EXPECT_NE(test::read_file(dir / "config.yaml").find("action_repeat: 8"), std::string::npos);
+  EXPECT_NE(test::read_file(dir / "config.yaml").find("pixels: true"), std::string::npos);
   // 300 steps, a row every 25; updates from step 40 on move the critic loss off zero.
-  std::istringstream train(read(dir / "train.csv"));
+  std::istringstream train(test::read_file(dir / "train.csv"));
   int rows = 0;
   double last_loss = 0;
   std::getline(train, line);
@@ -128,7 +114,7 @@ TEST(PixelTraining, ARunFromFramesWritesTheRunDirectory) {
   EXPECT_FALSE(fs::exists(dir / "critic.safetensors"));  // state critic files only
   // The NTK monitor: before the first update (step 40), once 100 and 200 updates are done (before
   // the updates of steps 101 and 201), and the final critic.
-  std::istringstream ntk(read(dir / "ntk.csv"));
+  std::istringstream ntk(test::read_file(dir / "ntk.csv"));
   std::getline(ntk, line);
   EXPECT_EQ(line, kNtkHeader);
   std::vector<std::pair<long, long>> at;
@@ -156,9 +142,9 @@ TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
   }));
   ASSERT_TRUE(session(tiny_pixel_run(b)));
   for (const char* csv : {"eval.csv", "train.csv", "ntk.csv"})
-    EXPECT_EQ(read(a / csv), read(b / csv)) << csv;
-  EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
-            without_wall_time(read(b / "episodes.csv")));
+    EXPECT_EQ(test::read_file(a / csv), test::read_file(b / csv)) << csv;
+  EXPECT_EQ(test::without_wall_time(test::read_file(a / "episodes.csv")),
+            test::without_wall_time(test::read_file(b / "episodes.csv")));
   const nn::SafeTensors x = nn::load_safetensors((a / "checkpoint.safetensors").string());
   const nn::SafeTensors y = nn::load_safetensors((b / "checkpoint.safetensors").string());
   for (const char* name : {"critic.encoder.convs.0.weight", "critic.Q1.trunk.0.weight",

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/run_files.h"
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
@@ -49,21 +50,7 @@ TrainConfig tiny(const fs::path& out) {
   return c;
 }
 
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // episodes.csv without its wall-clock column.
-std::string without_wall_time(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
-
 // One session of a run: until done (true) or until `stop` says so after a step (false).
 bool session(const TrainConfig& c, const std::function<bool(TrainingLoop&)>& stop = {}) {
   auto task = tasks::make_task(c.task);
@@ -74,15 +61,16 @@ bool session(const TrainConfig& c, const std::function<bool(TrainingLoop&)>& sto
 TEST(TrainingLoop, EvaluatesAfterTheEpisodeThatReachesEachMultipleAndAtTheEnd) {
   const fs::path dir = fresh_dir("schedule");
   ASSERT_TRUE(session(tiny(dir)));
-  EXPECT_EQ(read(dir / "eval.csv").substr(0, 36), "step,mean_return,return_1,return_2\n1");
-  std::istringstream eval(read(dir / "eval.csv"));
+  EXPECT_EQ(test::read_file(dir / "eval.csv").substr(0, 36),
+            "step,mean_return,return_1,return_2\n1");
+  std::istringstream eval(test::read_file(dir / "eval.csv"));
   std::string line;
   std::vector<long> steps;
   std::getline(eval, line);
   while (std::getline(eval, line)) steps.push_back(std::stol(line));
   EXPECT_EQ(steps, (std::vector<long>{1000, 2000, 2200}));
   // Episodes: train, eval, eval, train, eval, eval, train (cut at 2200), eval, eval.
-  std::istringstream episodes(read(dir / "episodes.csv"));
+  std::istringstream episodes(test::read_file(dir / "episodes.csv"));
   std::getline(episodes, line);
   std::string kinds;
   std::vector<long> lengths;
@@ -98,7 +86,7 @@ TEST(TrainingLoop, EvaluatesAfterTheEpisodeThatReachesEachMultipleAndAtTheEnd) {
   EXPECT_EQ(lengths, (std::vector<long>{1000, 1000, 1000, 1000, 1000, 1000, 200, 1000, 1000}));
   // Every episode of the run, training or evaluation, is the next of the seeded sequence: two
   // evaluation episodes from different initial states give different returns.
-  std::istringstream e2(read(dir / "eval.csv"));
+  std::istringstream e2(test::read_file(dir / "eval.csv"));
   std::getline(e2, line);
   std::getline(e2, line);
   std::vector<std::string> f;
@@ -144,11 +132,12 @@ TEST(TrainingLoop, InterruptedAnywhereAndResumedIsTheSameRunBitForBit) {
   EXPECT_GT(compared, 20);
   for (const char* key : {"rng.policy", "rng.replay", "loop.step", "loop.updates", "loop.episode"})
     EXPECT_EQ(sa.meta(key), sb.meta(key)) << key;
-  EXPECT_EQ(read(a / "eval.csv"), read(b / "eval.csv"));
-  EXPECT_EQ(read(a / "train.csv"), read(b / "train.csv"));
-  EXPECT_EQ(without_wall_time(read(a / "episodes.csv")),
-            without_wall_time(read(b / "episodes.csv")));
-  EXPECT_EQ(read(a / "critic_init.safetensors"), read(b / "critic_init.safetensors"));
+  EXPECT_EQ(test::read_file(a / "eval.csv"), test::read_file(b / "eval.csv"));
+  EXPECT_EQ(test::read_file(a / "train.csv"), test::read_file(b / "train.csv"));
+  EXPECT_EQ(test::without_wall_time(test::read_file(a / "episodes.csv")),
+            test::without_wall_time(test::read_file(b / "episodes.csv")));
+  EXPECT_EQ(test::read_file(a / "critic_init.safetensors"),
+            test::read_file(b / "critic_init.safetensors"));
   // The exported critic is a critic file another run can start from.
   const DoubleQCritic critic = load_critic((a / "critic.safetensors").string());
   EXPECT_EQ(critic.spec().hidden, (std::vector<int>{16, 16}));
@@ -169,7 +158,7 @@ TEST(TrainingLoop, AFinishedRunGoesOnWithALongerBudget) {
   ASSERT_TRUE(session(shorter));
   shorter.steps = 3000;
   ASSERT_TRUE(session(shorter));
-  EXPECT_EQ(read(a / "train.csv"), read(b / "train.csv"));
+  EXPECT_EQ(test::read_file(a / "train.csv"), test::read_file(b / "train.csv"));
   fs::remove_all(a);
   fs::remove_all(b);
 }
@@ -318,7 +307,8 @@ TEST(TrainingLoop, ACutOrEditedRowStopsTheResume) {
   TrainConfig c = tiny(dir);
   c.steps = 300;
   ASSERT_TRUE(session(c));
-  const std::string train = read(dir / "train.csv");  // the header and rows at 100, 200, 300
+  const std::string train =
+      test::read_file(dir / "train.csv");  // the header and rows at 100, 200, 300
   c.steps = 400;
   auto with_train_csv = [&](const std::string& text) {
     std::ofstream(dir / "train.csv", std::ios::trunc) << text;

@@ -9,10 +9,10 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include "ntk_sac/support/atomic_file.h"
+#include "ntk_sac/support/files.h"
 
 namespace ntk_sac::support {
 namespace {
@@ -24,13 +24,6 @@ fs::path fresh_dir(const std::string& name) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 int entries(const fs::path& dir) {
@@ -67,11 +60,11 @@ TEST(AtomicFile, ReplacesTheFileWholeOnCommit) {
   {
     AtomicFile file(path.string());
     file.write("new ");
-    EXPECT_EQ(read(path), "old\n");  // a reader sees the old file until the commit
+    EXPECT_EQ(read_regular_file(path), "old\n");  // a reader sees the old file until the commit
     file.write("file\n");
     file.commit();
   }
-  EXPECT_EQ(read(path), "new file\n");
+  EXPECT_EQ(read_regular_file(path), "new file\n");
   EXPECT_EQ(entries(dir), 1);
   fs::remove_all(dir);
 }
@@ -84,7 +77,7 @@ TEST(AtomicFile, UncommittedLeavesThePreviousFileAndNoTemporary) {
     AtomicFile file(path.string());
     file.write("half a fi");
   }  // an exception between the writes
-  EXPECT_EQ(read(path), "old\n");
+  EXPECT_EQ(read_regular_file(path), "old\n");
   EXPECT_EQ(entries(dir), 1);
   fs::remove_all(dir);
 }
@@ -103,7 +96,7 @@ TEST(AtomicFile, AFailedWriteNamesTheFileAndLeavesThePreviousOne) {
     EXPECT_NE(what.find(path.string()), std::string::npos) << what;
     EXPECT_NE(what.find("File too large"), std::string::npos) << what;
   }
-  EXPECT_EQ(read(path), "old\n");
+  EXPECT_EQ(read_regular_file(path), "old\n");
   EXPECT_EQ(entries(dir), 1);
   fs::remove_all(dir);
 }
@@ -115,12 +108,12 @@ TEST(AtomicFile, ReplacesASymlinkInsteadOfWritingThroughIt) {
   write_file_atomically((dir / "heatmap.png").string(), "png");
   EXPECT_FALSE(fs::exists(target));
   EXPECT_FALSE(fs::is_symlink(dir / "heatmap.png"));
-  EXPECT_EQ(read(dir / "heatmap.png"), "png");
+  EXPECT_EQ(read_regular_file(dir / "heatmap.png"), "png");
   // Nor through a link planted at the temporary's name.
   fs::create_symlink(target, dir / ("heatmap.png.tmp." + std::to_string(::getpid())));
   write_file_atomically((dir / "heatmap.png").string(), "png 2");
   EXPECT_FALSE(fs::exists(target));
-  EXPECT_EQ(read(dir / "heatmap.png"), "png 2");
+  EXPECT_EQ(read_regular_file(dir / "heatmap.png"), "png 2");
   fs::remove_all(dir);
   fs::remove_all(outside);
 }

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ntk_sac::nn {
+namespace ntk_sac::support {
 
 /// An input file that cannot be read: the message names the file and why.
 struct FileError : std::runtime_error {
@@ -24,4 +24,4 @@ void require_regular_file(const std::string& path);
 std::string read_regular_file(const std::string& path,
                               std::uint64_t max_bytes = std::numeric_limits<std::uint64_t>::max());
 
-}  // namespace ntk_sac::nn
+}  // namespace ntk_sac::support

@@ -1,4 +1,4 @@
-#include "ntk_sac/nn/files.h"
+#include "ntk_sac/support/files.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -7,7 +7,7 @@
 #include <cerrno>
 #include <cstring>
 
-namespace ntk_sac::nn {
+namespace ntk_sac::support {
 namespace {
 
 const char* kind_of(mode_t mode) {
@@ -73,4 +73,4 @@ std::string read_regular_file(const std::string& path, std::uint64_t max_bytes) 
   return content;
 }
 
-}  // namespace ntk_sac::nn
+}  // namespace ntk_sac::support

@@ -1,5 +1,5 @@
-// Helpers for the rostests that compare run directories: whole files, episodes.csv without its
-// wall clock, whether a run has finished, and a settings file's keys.
+// Helpers for the tests (gtests and rostests) that compare run directories: whole files,
+// episodes.csv without its wall clock, whether a run has finished, and a settings file's keys.
 #pragma once
 
 #include <algorithm>
@@ -11,14 +11,14 @@
 #include <vector>
 
 #include "ntk_sac/nn/safetensors.h"
+#include "ntk_sac/support/files.h"
 
 namespace ntk_sac::test {
 
+/// The whole file; support::FileError naming it if it is missing, so that two missing files never
+/// compare equal.
 inline std::string read_file(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return support::read_regular_file(p.string());
 }
 
 /// episodes.csv without its last column (wall_s), the one that differs between two equal runs.
