@@ -7,10 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -24,49 +22,29 @@
 namespace fs = std::filesystem;
 
 namespace {
+using ntk_sac::test::as_params;
+using ntk_sac::test::cli_train;
+using ntk_sac::test::expect_same_logs;
 using ntk_sac::test::read_file;
 using ntk_sac::test::run_finished;
 using ntk_sac::test::settings_of;
 using ntk_sac::test::sibling;
 using ntk_sac::test::spawn;
 using ntk_sac::test::wait_exit;
-using ntk_sac::test::without_wall_time;
 
-// The tool's run of the same settings (the file's keys as options).
+// The tool's run of the same settings, in run_dir/cli.
 fs::path cli_run(const fs::path& run_dir, const std::string& settings) {
-  const fs::path out = run_dir / "cli";
-  std::string command =
-      sibling("ntk_sac").string() + " train --task cartpole_balance --out " + out.string();
-  for (auto [key, value] : settings_of(settings)) {
-    std::replace(key.begin(), key.end(), '_', '-');
-    command += " --" + key + " " + value;
-  }
-  EXPECT_EQ(std::system((command + " > " + (run_dir / "cli.log").string()).c_str()), 0) << command;
+  const fs::path out = run_dir / "cli", log = run_dir / "cli.log";
+  EXPECT_EQ(cli_train("--task cartpole_balance", out, settings, log), 0) << read_file(log);
   return out;
 }
 
 void expect_same_run(const fs::path& a, const fs::path& b) {
-  for (const char* csv : {"eval.csv", "train.csv"}) {
-    const std::string text = read_file(a / csv);
-    EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << (a / csv);
-    EXPECT_EQ(text, read_file(b / csv)) << a << " and " << b << ": " << csv;
-  }
-  EXPECT_EQ(without_wall_time(read_file(a / "episodes.csv")),
-            without_wall_time(read_file(b / "episodes.csv")));
+  expect_same_logs(a, b);
   EXPECT_EQ(read_file(a / "critic.safetensors"), read_file(b / "critic.safetensors"));
 }
 
-class AgentVsCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    std::string run_dir;
-    ASSERT_TRUE(ros::param::get("~run_dir", run_dir));
-    run_dir_ = run_dir;
-    ASSERT_TRUE(ros::param::get("~settings", settings_));
-  }
-  fs::path run_dir_;
-  std::string settings_;
-};
+using AgentVsCli = ntk_sac::test::RunDirTest;
 
 TEST_F(AgentVsCli, AgentNodeWritesTheToolsRun) {
   const fs::path straight = run_dir_ / "straight";
@@ -82,9 +60,7 @@ TEST_F(AgentVsCli, InterruptedAndResumedAgentNodeWritesTheSameRun) {
   fs::remove_all(out);
   std::vector<std::string> args{sibling("agent_node").string(), "__name:=agent", "__ns:=/resume",
                                 "_out:=" + out.string()};
-  // The settings file's values as private parameters of the spawned node.
-  for (const auto& [key, value] : settings_of(settings_))
-    args.push_back("_" + key + ":=" + (key == "hidden" ? "[" + value + "]" : value));
+  for (const std::string& param : as_params(settings_of(settings_))) args.push_back(param);
   ros::NodeHandle nh("/resume");
   ntk_sac::test::Collector<ntk_sac::TrainStats> stats(nh, "train_stats");
   const pid_t first = spawn(args);

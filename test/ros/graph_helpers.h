@@ -11,14 +11,15 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <deque>
 #include <filesystem>
-#include <fstream>
 #include <functional>
-#include <iterator>
 #include <mutex>
 #include <string>
 #include <vector>
+
+#include "common/run_files.h"
 
 namespace ntk_sac::test {
 
@@ -136,10 +137,32 @@ inline void expect_node_refuses(const std::string& program, const std::vector<st
                                 "__name:=refuses_" + std::to_string(++runs), "__ns:=/refuses"};
   args.insert(args.end(), params.begin(), params.end());
   EXPECT_EQ(wait_exit(spawn(args, output), 20.0), 1) << "not stopped at once with exit code 1";
-  std::ifstream in(output);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = read_file(output);
   EXPECT_NE(text.find(message), std::string::npos) << text;
   std::filesystem::remove_all(dir);
+}
+
+/// A graph test given a run directory (~run_dir) and a settings file (~settings) by its .test.
+class RunDirTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string run_dir;
+    ASSERT_TRUE(ros::param::get("~run_dir", run_dir));
+    run_dir_ = run_dir;
+    ASSERT_TRUE(ros::param::get("~settings", settings_));
+  }
+  std::filesystem::path run_dir_;
+  std::string settings_;
+};
+
+/// Runs `ntk_sac train ARGS --out OUT` with the settings file's keys as options, its output into
+/// the file `log`; returns the shell's exit status.
+inline int cli_train(const std::string& args, const std::filesystem::path& out,
+                     const std::string& settings, const std::filesystem::path& log) {
+  const std::string command = sibling("ntk_sac").string() + " train " + args + " --out " +
+                              out.string() + as_options(settings_of(settings)) + " > " +
+                              log.string() + " 2>&1";
+  return std::system(command.c_str());
 }
 
 /// Waits (wall time) until `pub` has at least `n` subscribers.

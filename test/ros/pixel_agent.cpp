@@ -4,10 +4,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
-#include <algorithm>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -18,25 +15,17 @@
 namespace fs = std::filesystem;
 
 namespace {
+using ntk_sac::test::as_params;
+using ntk_sac::test::cli_train;
+using ntk_sac::test::expect_same_logs;
 using ntk_sac::test::read_file;
 using ntk_sac::test::run_finished;
 using ntk_sac::test::settings_of;
 using ntk_sac::test::sibling;
 using ntk_sac::test::spawn;
 using ntk_sac::test::wait_exit;
-using ntk_sac::test::without_wall_time;
 
-class PixelAgent : public ::testing::Test {
- protected:
-  void SetUp() override {
-    std::string run_dir;
-    ASSERT_TRUE(ros::param::get("~run_dir", run_dir));
-    run_dir_ = run_dir;
-    ASSERT_TRUE(ros::param::get("~settings", settings_));
-  }
-  fs::path run_dir_;
-  std::string settings_;
-};
+using PixelAgent = ntk_sac::test::RunDirTest;
 
 TEST_F(PixelAgent, AgentNodeFromImagesWritesTheToolsRun) {
   const fs::path straight = run_dir_ / "straight", cli = run_dir_ / "cli";
@@ -44,20 +33,10 @@ TEST_F(PixelAgent, AgentNodeFromImagesWritesTheToolsRun) {
   while (!run_finished(straight) && ros::WallTime::now() < end) ros::WallDuration(0.2).sleep();
   ASSERT_TRUE(run_finished(straight)) << "agent_node did not finish its run in " << straight;
   fs::remove_all(cli);
-  std::string command = sibling("ntk_sac").string() +
-                        " train --task cartpole_balance --action-repeat 8 --out " + cli.string();
-  for (auto [key, value] : settings_of(settings_)) {
-    std::replace(key.begin(), key.end(), '_', '-');
-    command += " --" + key + " " + value;
-  }
-  ASSERT_EQ(std::system((command + " > " + (run_dir_ / "cli.log").string()).c_str()), 0) << command;
-  for (const char* csv : {"eval.csv", "train.csv"}) {
-    const std::string text = read_file(cli / csv);
-    EXPECT_GT(std::count(text.begin(), text.end(), '\n'), 2) << csv;
-    EXPECT_EQ(text, read_file(straight / csv)) << csv;
-  }
-  EXPECT_EQ(without_wall_time(read_file(cli / "episodes.csv")),
-            without_wall_time(read_file(straight / "episodes.csv")));
+  const fs::path log = run_dir_ / "cli.log";
+  ASSERT_EQ(cli_train("--task cartpole_balance --action-repeat 8", cli, settings_, log), 0)
+      << read_file(log);
+  expect_same_logs(cli, straight);
   const auto a = ntk_sac::nn::load_safetensors((cli / "checkpoint.safetensors").string());
   const auto b = ntk_sac::nn::load_safetensors((straight / "checkpoint.safetensors").string());
   ASSERT_EQ(a.meta("format"), "ntk_sac.pixel_sac_agent");
@@ -72,8 +51,7 @@ TEST_F(PixelAgent, FramesOfAnotherSizeAreRefusedNamingBoth) {
   fs::create_directories(run_dir_);
   std::vector<std::string> args{sibling("agent_node").string(), "__name:=agent", "__ns:=/wrong",
                                 "_out:=" + out.string()};
-  for (const auto& [key, value] : settings_of(settings_))
-    args.push_back("_" + key + ":=" + (key == "pixel_hidden" ? "[" + value + "]" : value));
+  for (const std::string& param : as_params(settings_of(settings_))) args.push_back(param);
   EXPECT_EQ(wait_exit(spawn(args, log), 60.0), 1);
   const std::string text = read_file(log);
   EXPECT_NE(text.find("a 24x24 rgb8 frame"), std::string::npos) << text;

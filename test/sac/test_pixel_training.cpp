@@ -141,10 +141,7 @@ TEST(PixelTraining, InterruptedAndResumedIsTheSameRunBitForBit) {
     return loop.step() == 250 && !loop.replaying() && ++at_250 == 60;
   }));
   ASSERT_TRUE(session(tiny_pixel_run(b)));
-  for (const char* csv : {"eval.csv", "train.csv", "ntk.csv"})
-    EXPECT_EQ(test::read_file(a / csv), test::read_file(b / csv)) << csv;
-  EXPECT_EQ(test::without_wall_time(test::read_file(a / "episodes.csv")),
-            test::without_wall_time(test::read_file(b / "episodes.csv")));
+  test::expect_same_logs(a, b, {"ntk.csv"});
   const nn::SafeTensors x = nn::load_safetensors((a / "checkpoint.safetensors").string());
   const nn::SafeTensors y = nn::load_safetensors((b / "checkpoint.safetensors").string());
   for (const char* name : {"critic.encoder.convs.0.weight", "critic.Q1.trunk.0.weight",

@@ -132,10 +132,7 @@ TEST(TrainingLoop, InterruptedAnywhereAndResumedIsTheSameRunBitForBit) {
   EXPECT_GT(compared, 20);
   for (const char* key : {"rng.policy", "rng.replay", "loop.step", "loop.updates", "loop.episode"})
     EXPECT_EQ(sa.meta(key), sb.meta(key)) << key;
-  EXPECT_EQ(test::read_file(a / "eval.csv"), test::read_file(b / "eval.csv"));
-  EXPECT_EQ(test::read_file(a / "train.csv"), test::read_file(b / "train.csv"));
-  EXPECT_EQ(test::without_wall_time(test::read_file(a / "episodes.csv")),
-            test::without_wall_time(test::read_file(b / "episodes.csv")));
+  test::expect_same_logs(a, b);
   EXPECT_EQ(test::read_file(a / "critic_init.safetensors"),
             test::read_file(b / "critic_init.safetensors"));
   // The exported critic is a critic file another run can start from.
