@@ -10,6 +10,7 @@
 #include <limits>
 #include <set>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/bag/transition_bag.h"
 
 namespace ntk_sac::bag {
@@ -17,19 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class BagTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ntk_sac_bag_test_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+using BagTest = test::ScratchDirTest;
 
 pretrain::Transition make(const std::string& task, std::uint32_t ep, std::uint32_t step,
                           int obs = 3, int act = 2) {

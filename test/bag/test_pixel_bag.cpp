@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/Frame.h"
 #include "ntk_sac/bag/transition_bag.h"
 
@@ -14,19 +15,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class PixelBagTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ntk_sac_pixel_bag_test_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+using PixelBagTest = test::ScratchDirTest;
 
 constexpr int kSize = 6;
 

@@ -6,15 +6,29 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "ntk_sac/bag/transition_bag.h"
 
+namespace {
+
+// rosbag reads files, not buffers: each input is written to this process's file, removed when
+// the fuzzer exits (libFuzzer ends with exit(), which runs static destructors).
+struct InputFile {
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("ntk_sac_fuzz_bag." + std::to_string(::getpid()) + ".bag"))
+                               .string();
+  ~InputFile() { std::filesystem::remove(path); }
+};
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace ntk_sac;
-  // rosbag reads files, not buffers.
-  static const std::string path = "/tmp/ntk_sac_fuzz_bag." + std::to_string(::getpid()) + ".bag";
+  static const InputFile input;
+  const std::string& path = input.path;
   std::ofstream(path, std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(data), std::streamsize(size));
   // One read per input (each opens rosbag, ~30 ms): the default topic or any topic by its size.

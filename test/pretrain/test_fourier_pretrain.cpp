@@ -2,11 +2,10 @@
 // closed-form NTK against J J^T, forward-mode directional derivatives, J_SUR's gradient against
 // central differences, and Algorithm 1 from a Fourier critic file.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
-#include <filesystem>
 #include <random>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/mlp.h"
 #include "ntk_sac/pretrain/ntk.h"
@@ -15,7 +14,6 @@
 
 namespace ntk_sac::pretrain {
 namespace {
-namespace fs = std::filesystem;
 
 // A head as FFN builds it, small: Fourier features, two hidden layers, one output. Scale 2 so
 // that z = W x + c varies over the inputs (FFN's 1e-3 makes the features nearly constant).
@@ -123,10 +121,9 @@ Experience toy_experience(int episodes, int steps, std::uint64_t seed) {
   return make_experience(ts);
 }
 
-TEST(FourierPretrain, AlgorithmOneRunsFromAFourierCriticFile) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ntk_sac_fourier_pretrain_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+using FourierPretrainFiles = test::ScratchDirTest;
+
+TEST_F(FourierPretrainFiles, AlgorithmOneRunsFromAFourierCriticFile) {
   const auto e = toy_experience(4, 40, 1);
   for (auto kind : {nn::FeatureKind::kLff, nn::FeatureKind::kRff}) {
     CriticSpec spec;
@@ -134,8 +131,7 @@ TEST(FourierPretrain, AlgorithmOneRunsFromAFourierCriticFile) {
     spec.action_dim = 1;
     spec.hidden = {16, 16};
     spec.features = {kind, 40 * 4, 1.0};
-    const std::string init = (dir / "init.safetensors").string();
-    const std::string out = (dir / "out.safetensors").string();
+    const std::string init = path("init.safetensors"), out = path("out.safetensors");
     save_critic(init, make_critic<float>(spec, 5));
     PretrainConfig cfg;
     cfg.init_path = init;
@@ -167,7 +163,6 @@ TEST(FourierPretrain, AlgorithmOneRunsFromAFourierCriticFile) {
               1e-9 * r.kernel_after[0].cwiseAbs().maxCoeff());
     EXPECT_EQ(r.kernel_after[0].rows(), 12);
   }
-  fs::remove_all(dir);
 }
 
 }  // namespace

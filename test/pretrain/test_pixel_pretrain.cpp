@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <random>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/pretrain/pixel_critic.h"
@@ -116,19 +117,7 @@ TEST(PixelNtk, MatchesNaiveJacobianGramForBothHeads) {
   }
 }
 
-class PixelFiles : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ntk_sac_pixel_pretrain_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+using PixelFiles = test::ScratchDirTest;
 
 sac::PixelSacConfig agent_config(const PixelCriticSpec& s) {
   sac::PixelSacConfig c;
