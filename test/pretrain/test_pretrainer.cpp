@@ -8,6 +8,7 @@
 
 #include "ntk_sac/pretrain/objective.h"
 #include "ntk_sac/pretrain/pretrainer.h"
+#include "toy_experience.h"
 
 namespace ntk_sac::pretrain {
 namespace {
@@ -220,27 +221,7 @@ TEST(CriticFile, RoundTripAndErrors) {
   fs::remove(path);
 }
 
-// Random-walk episodes of a toy 3-d state with a 1-d action.
-Experience toy_experience(int episodes, int steps, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> u(-1, 1);
-  std::vector<Transition> ts;
-  for (int ep = 0; ep < episodes; ++ep) {
-    std::vector<float> s = {u(rng), u(rng), u(rng)};
-    for (int k = 0; k < steps; ++k) {
-      Transition t;
-      t.task = "toy";
-      t.episode = std::uint32_t(ep);
-      t.step = std::uint32_t(k);
-      t.observation = s;
-      t.action = {u(rng)};
-      for (auto& v : s) v = 0.9f * v + 0.3f * t.action[0] + 0.1f * u(rng);
-      t.next_observation = s;
-      ts.push_back(t);
-    }
-  }
-  return make_experience(ts);
-}
+using test::toy_experience;
 
 PretrainConfig small_config(const std::string& out) {
   PretrainConfig c;
