@@ -12,6 +12,7 @@
 
 #include "../sac/tiny_pixel_run.h"
 #include "common/run_files.h"
+#include "common/scratch_dir.h"
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/pretrain/ntk.h"
 #include "ntk_sac/pretrain/pixel_critic.h"
@@ -26,12 +27,7 @@ namespace ntk_sac::sac {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ntk_sac_test_monitor_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test::fresh_dir;
 
 TrainConfig tiny(const fs::path& out, std::int64_t ntk_every) {
   TrainConfig c;

@@ -9,6 +9,7 @@
 #include <functional>
 #include <random>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/agent.h"
 #include "ntk_sac/sac/settings.h"
@@ -20,12 +21,7 @@ namespace ntk_sac::sac {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ntk_sac_test_fourier_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test::fresh_dir;
 
 TrainConfig tiny(const fs::path& out) {
   TrainConfig c;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/run_files.h"
+#include "common/scratch_dir.h"
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
@@ -17,12 +18,7 @@ namespace ntk_sac::sac {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ntk_sac_test_pixels_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test::fresh_dir;
 
 std::unique_ptr<tasks::Task> task_for(TrainConfig& c) {
   resolve_action_repeat(c);

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "common/run_files.h"
+#include "common/scratch_dir.h"
 #include "ntk_sac/nn/safetensors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/sac/training_loop.h"
@@ -23,12 +24,7 @@ namespace ntk_sac::sac {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ntk_sac_test_loop_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test::fresh_dir;
 
 // cartpole_balance has 1000-step episodes: 2200 steps are two whole training episodes and one cut
 // at 2200, with an evaluation after each.

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/scratch_dir.h"
 #include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/support/files.h"
 
@@ -18,10 +19,9 @@ namespace ntk_sac::support {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ntk_sac_test_atomic_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+// A fresh, empty directory of the running test.
+fs::path empty_dir(const std::string& name) {
+  const fs::path dir = test::fresh_dir(name);
   fs::create_directories(dir);
   return dir;
 }
@@ -54,7 +54,7 @@ class FileSizeLimit {
 };
 
 TEST(AtomicFile, ReplacesTheFileWholeOnCommit) {
-  const fs::path dir = fresh_dir("commit");
+  const fs::path dir = empty_dir("commit");
   const fs::path path = dir / "out.csv";
   write_file_atomically(path.string(), "old\n");
   {
@@ -70,7 +70,7 @@ TEST(AtomicFile, ReplacesTheFileWholeOnCommit) {
 }
 
 TEST(AtomicFile, UncommittedLeavesThePreviousFileAndNoTemporary) {
-  const fs::path dir = fresh_dir("uncommitted");
+  const fs::path dir = empty_dir("uncommitted");
   const fs::path path = dir / "out.csv";
   write_file_atomically(path.string(), "old\n");
   {
@@ -83,7 +83,7 @@ TEST(AtomicFile, UncommittedLeavesThePreviousFileAndNoTemporary) {
 }
 
 TEST(AtomicFile, AFailedWriteNamesTheFileAndLeavesThePreviousOne) {
-  const fs::path dir = fresh_dir("full");
+  const fs::path dir = empty_dir("full");
   const fs::path path = dir / "critic.safetensors";
   write_file_atomically(path.string(), "old\n");
   const std::string big(64 * 1024, 'x');
@@ -102,7 +102,7 @@ TEST(AtomicFile, AFailedWriteNamesTheFileAndLeavesThePreviousOne) {
 }
 
 TEST(AtomicFile, ReplacesASymlinkInsteadOfWritingThroughIt) {
-  const fs::path dir = fresh_dir("link"), outside = fresh_dir("link_outside");
+  const fs::path dir = empty_dir("link"), outside = empty_dir("link_outside");
   const fs::path target = outside / "escaped.png";
   fs::create_symlink(target, dir / "heatmap.png");  // dangling: the target does not exist
   write_file_atomically((dir / "heatmap.png").string(), "png");
@@ -119,7 +119,7 @@ TEST(AtomicFile, ReplacesASymlinkInsteadOfWritingThroughIt) {
 }
 
 TEST(AtomicFile, RemovesTemporariesOfProcessesThatNoLongerRun) {
-  const fs::path dir = fresh_dir("stale");
+  const fs::path dir = empty_dir("stale");
   const pid_t dead = fork();
   if (dead == 0) _exit(0);
   waitpid(dead, nullptr, 0);
