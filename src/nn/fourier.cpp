@@ -17,16 +17,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Large batches on the gemm threads too, as the other layers' elementwise work (layers.cpp).
-template <typename F>
-void for_row_blocks(Eigen::Index rows, Eigen::Index cols, F&& fn) {
-  parallel_blocks(
-      rows, std::max<Eigen::Index>(2, (Eigen::Index(1) << 17) / std::max<Eigen::Index>(cols, 1)),
-      [&](std::int64_t begin, std::int64_t count) {
-        fn(Eigen::Index(begin), Eigen::Index(count));
-      });
-}
-
 }  // namespace
 
 FeatureKind parse_features(const std::string& name) {

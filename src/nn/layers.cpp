@@ -6,20 +6,6 @@
 #include "ntk_sac/nn/layer.h"
 
 namespace ntk_sac::nn {
-namespace {
-
-// Elementwise work on large batches runs on the BLAS threads too (the same OpenMP pool), so it
-// does not become the serial part of a two-threaded step; small batches stay on one thread.
-template <typename F>
-void for_row_blocks(Eigen::Index rows, Eigen::Index cols, F&& fn) {
-  parallel_blocks(
-      rows, std::max<Eigen::Index>(2, (Eigen::Index(1) << 17) / std::max<Eigen::Index>(cols, 1)),
-      [&](std::int64_t begin, std::int64_t count) {
-        fn(Eigen::Index(begin), Eigen::Index(count));
-      });
-}
-
-}  // namespace
 
 // ---- Linear ---------------------------------------------------------------------------------
 

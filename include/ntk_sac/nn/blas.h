@@ -5,8 +5,10 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
+#include <utility>
 
 namespace ntk_sac::nn {
 
@@ -37,6 +39,14 @@ void parallel_blocks(std::int64_t n, std::int64_t min_parallel, F&& fn) {
     const std::int64_t begin = n * t / threads, end = n * (t + 1) / threads;
     fn(begin, end - begin);
   }
+}
+
+/// parallel_blocks over the rows of a batch of `cols` columns, from about 2^17 elements on:
+/// elementwise work on large batches runs on the gemm threads too, small batches stay on one.
+template <typename F>
+void for_row_blocks(std::int64_t rows, std::int64_t cols, F&& fn) {
+  const std::int64_t min_rows = (std::int64_t(1) << 17) / std::max<std::int64_t>(cols, 1);
+  parallel_blocks(rows, std::max<std::int64_t>(2, min_rows), std::forward<F>(fn));
 }
 
 /// Which backend serves gemm, e.g. "openblas 0.3.21 (SkylakeX)" or "eigen".
