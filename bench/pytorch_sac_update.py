@@ -17,12 +17,18 @@ Needs Debian's python3-torch.
 """
 import argparse
 import math
+import os
 import statistics
+import sys
 import time
 
 import torch
 import torch.nn.functional as F
-from torch import distributions as pyd
+
+# pytorch_sac's actor distribution, from scripts/ (beside this file once installed).
+here = os.path.dirname(os.path.realpath(__file__))
+sys.path[:0] = [here, os.path.join(here, "..", "scripts")]
+from ntk_sac_torch import SquashedNormal  # noqa: E402
 
 
 def mlp(inputs, hidden, outputs, depth=2):
@@ -69,29 +75,6 @@ class Critic(torch.nn.Module):
         return self.q1(x), self.q2(x)
 
 
-class Tanh(pyd.transforms.Transform):
-    """tanh with pytorch_sac's numerically stable log-determinant."""
-    domain = pyd.constraints.real
-    codomain = pyd.constraints.interval(-1.0, 1.0)
-    bijective = True
-    sign = +1
-
-    def __init__(self):
-        super().__init__(cache_size=1)
-
-    def __eq__(self, other):
-        return isinstance(other, Tanh)
-
-    def _call(self, x):
-        return x.tanh()
-
-    def _inverse(self, y):
-        return 0.5 * (y.log1p() - (-y).log1p())
-
-    def log_abs_det_jacobian(self, x, y):
-        return 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
-
-
 class Actor(torch.nn.Module):
     def __init__(self, obs, act, hidden, log_std_bounds=(-5.0, 2.0), fourier=False):
         super().__init__()
@@ -101,7 +84,7 @@ class Actor(torch.nn.Module):
         mu, log_std = self.trunk(o).chunk(2, dim=-1)
         lo, hi = self.bounds
         log_std = lo + 0.5 * (hi - lo) * (torch.tanh(log_std) + 1)
-        return pyd.TransformedDistribution(pyd.Normal(mu, log_std.exp()), [Tanh()])
+        return SquashedNormal(mu, log_std.exp())
 
 
 def main():

@@ -20,36 +20,10 @@ import sys
 
 import torch
 import torch.nn.functional as F
-from torch import distributions as pyd
 from torch import nn
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))  # also through catkin's relay
-from ntk_sac_torch import DoubleQCritic, mlp, read_safetensors  # noqa: E402
-
-
-class TanhTransform(pyd.transforms.Transform):
-    domain = pyd.constraints.real
-    codomain = pyd.constraints.interval(-1.0, 1.0)
-    bijective = True
-    sign = +1
-
-    def __eq__(self, other):
-        return isinstance(other, TanhTransform)
-
-    def _call(self, x):
-        return x.tanh()
-
-    def _inverse(self, y):
-        return 0.5 * (y.log1p() - (-y).log1p())
-
-    def log_abs_det_jacobian(self, x, y):
-        return 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
-
-
-class SquashedNormal(pyd.transformed_distribution.TransformedDistribution):
-    def __init__(self, loc, scale):
-        self.loc = loc
-        super().__init__(pyd.Normal(loc, scale), [TanhTransform()])
+from ntk_sac_torch import DoubleQCritic, SquashedNormal, mlp, read_safetensors  # noqa: E402
 
 
 class DiagGaussianActor(nn.Module):

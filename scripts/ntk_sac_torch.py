@@ -2,9 +2,15 @@
 
 read_safetensors reads a safetensors file (docs/checkpoints.md) into torch tensors;
 DoubleQCritic is pytorch_sac's (agent/critic.py: two MLPs on concat(obs, action)), with the
-hidden widths as a list, so that an ntk_sac critic loads into it with strict=True.
+hidden widths as a list, so that an ntk_sac critic loads into it with strict=True;
+SquashedNormal is its actor's distribution (agent/actor.py): tanh of a Normal, with the numerically
+stable log-determinant.
 """
+import math
+
 import torch
+import torch.nn.functional as F
+from torch import distributions as pyd
 from torch import nn
 
 import safetensors_raw
@@ -42,3 +48,31 @@ class DoubleQCritic(nn.Module):
     def forward(self, obs, action):
         obs_action = torch.cat([obs, action], dim=-1)
         return self.Q1(obs_action), self.Q2(obs_action)
+
+
+class TanhTransform(pyd.transforms.Transform):
+    domain = pyd.constraints.real
+    codomain = pyd.constraints.interval(-1.0, 1.0)
+    bijective = True
+    sign = +1
+
+    def __init__(self, cache_size=1):
+        super().__init__(cache_size=cache_size)
+
+    def __eq__(self, other):
+        return isinstance(other, TanhTransform)
+
+    def _call(self, x):
+        return x.tanh()
+
+    def _inverse(self, y):
+        return 0.5 * (y.log1p() - (-y).log1p())
+
+    def log_abs_det_jacobian(self, x, y):
+        return 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
+
+
+class SquashedNormal(pyd.transformed_distribution.TransformedDistribution):
+    def __init__(self, loc, scale):
+        self.loc = loc
+        super().__init__(pyd.Normal(loc, scale), [TanhTransform()])
