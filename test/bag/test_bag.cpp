@@ -10,11 +10,13 @@
 #include <limits>
 #include <set>
 
+#include "common/errors.h"
 #include "common/scratch_dir.h"
 #include "ntk_sac/bag/transition_bag.h"
 
 namespace ntk_sac::bag {
 namespace {
+using test::error_of;
 
 namespace fs = std::filesystem;
 
@@ -50,19 +52,6 @@ void write(const std::string& path, const std::vector<pretrain::Transition>& ts,
   for (const auto& t : ts) w.write(t);
   w.close();
 }
-
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const BagError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-#define EXPECT_CONTAINS(text, part) \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
 
 std::string bytes_of(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
@@ -135,7 +124,7 @@ TEST_F(BagTest, SeveralBagsKeepTheirEpisodesApartAndCapsCount) {
   EXPECT_EQ(r.transitions[45].source, 1u);
   ReadOptions other_topic;
   other_topic.topic = "/elsewhere";
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("a.bag")}, other_topic); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("a.bag")}, other_topic); }),
                   "no messages on topic /elsewhere (topics: /transition (ntk_sac/Transition))");
 }
 
@@ -149,7 +138,7 @@ TEST_F(BagTest, AnyTopicReadsEveryTransitionTopic) {
   ReadOptions any;
   any.topic = "";
   EXPECT_EQ(read_transitions({path("ns.bag")}, any).transitions.size(), 40u);
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("ns.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("ns.bag")}); }),
                   "no messages on topic /transition (topics: /collect/transition");
   // Unindexed, too.
   const auto size = fs::file_size(path("ns.bag"));
@@ -166,7 +155,7 @@ TEST_F(BagTest, AnyTopicReadsEveryTransitionTopic) {
     s.data = "hello";
     b.write("/chatter", ros::Time(1), s);
   }
-  const auto err = error_of([&] { read_transitions({path("s.bag")}, any); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("s.bag")}, any); });
   EXPECT_CONTAINS(err, path("s.bag") + ": no ntk_sac/Transition messages on any topic");
   EXPECT_CONTAINS(err, "/chatter (std_msgs/String)");
 }
@@ -178,7 +167,7 @@ TEST_F(BagTest, WrongMessageType) {
     s.data = "hello";
     b.write("/transition", ros::Time(1), s);
   }
-  const auto err = error_of([&] { read_transitions({path("s.bag")}); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("s.bag")}); });
   EXPECT_CONTAINS(err, path("s.bag"));
   EXPECT_CONTAINS(err, "carries std_msgs/String, expected ntk_sac/Transition");
 }
@@ -186,12 +175,12 @@ TEST_F(BagTest, WrongMessageType) {
 TEST_F(BagTest, AnotherTask) {
   write(path("a.bag"), episodes("toy", 1));
   write(path("b.bag"), episodes("other_toy", 1));
-  auto err = error_of([&] { read_transitions({path("a.bag"), path("b.bag")}); });
+  auto err = error_of<BagError>([&] { read_transitions({path("a.bag"), path("b.bag")}); });
   EXPECT_CONTAINS(err, path("b.bag"));
   EXPECT_CONTAINS(err, "is of task 'other_toy', expected 'toy'");
   ReadOptions want;
   want.task = "cartpole_swingup";
-  err = error_of([&] { read_transitions({path("a.bag")}, want); });
+  err = error_of<BagError>([&] { read_transitions({path("a.bag")}, want); });
   EXPECT_CONTAINS(err, path("a.bag"));
   EXPECT_CONTAINS(err, "expected 'cartpole_swingup' (as requested)");
 }
@@ -200,18 +189,18 @@ TEST_F(BagTest, InconsistentDimensions) {
   auto ts = episodes("toy", 1);
   ts[5].observation.push_back(0);
   write(path("a.bag"), ts);
-  const auto err = error_of([&] { read_transitions({path("a.bag")}); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("a.bag")}); });
   EXPECT_CONTAINS(err, path("a.bag") + ": message 5 has inconsistent dimensions");
   // Across bags, too.
   write(path("b.bag"), episodes("toy", 1));
   write(path("c.bag"), episodes("toy", 1, 20, 4, 2));
-  EXPECT_CONTAINS(error_of([&] {
+  EXPECT_CONTAINS(error_of<BagError>([&] {
                     read_transitions({path("b.bag"), path("c.bag")});
                   }),
                   path("c.bag") + ": message 0 has inconsistent dimensions");
   // A known task's dimensions are checked against the task (cartpole: obs 5, action 1).
   write(path("d.bag"), episodes("cartpole_swingup", 1, 20, 3, 1));
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("d.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("d.bag")}); }),
                   "but task cartpole_swingup has obs 5 and action 1");
 }
 
@@ -235,7 +224,7 @@ TEST_F(BagTest, TruncatedBagIsReadUpToTheDamage) {
   }
   // Cut inside the file header: nothing to recover.
   std::ofstream(path("stub.bag"), std::ios::binary).write(bytes.data(), 100);
-  const auto err = error_of([&] { read_transitions({path("stub.bag")}); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("stub.bag")}); });
   EXPECT_CONTAINS(err, path("stub.bag"));
   EXPECT_CONTAINS(err, "no transitions on /transition could be recovered");
 }
@@ -262,13 +251,13 @@ TEST_F(BagTest, UnclosedBagIsRecoveredWhole) {
 
 TEST_F(BagTest, NotABagMissingFileAndUnwritablePath) {
   std::ofstream(path("text.bag")) << "just text, long enough to not be a header of any kind\n";
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("text.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("text.bag")}); }),
                   path("text.bag") + ": not a rosbag v2.0 file");
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("none.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("none.bag")}); }),
                   path("none.bag") + ": no such bag file");
-  EXPECT_CONTAINS(error_of([&] { TransitionBagWriter w(path("no/such/dir/x.bag")); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { TransitionBagWriter w(path("no/such/dir/x.bag")); }),
                   "cannot write " + path("no/such/dir/x.bag"));
-  EXPECT_CONTAINS(error_of([&] { read_transitions({}); }), "no bag given");
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({}); }), "no bag given");
 }
 
 TEST_F(BagTest, NestedChunksAreRefusedWithoutRecursion) {
@@ -283,7 +272,7 @@ TEST_F(BagTest, NestedChunksAreRefusedWithoutRecursion) {
     b += u32_bytes(std::uint32_t(fields.size())) + fields + u32_bytes(inside);
   }
   write_bytes(path("nested.bag"), b);
-  const auto err = error_of([&] { read_transitions({path("nested.bag")}); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("nested.bag")}); });
   EXPECT_CONTAINS(err, path("nested.bag"));
   EXPECT_CONTAINS(err, "a chunk inside a chunk");
 }
@@ -308,7 +297,7 @@ TEST_F(BagTest, LengthFieldsAreBoundedByTheMessage) {
   b = good;
   b.replace(action_of_step(0), 4, u32_bytes((1u << 30) + 1));
   write_bytes(path("first.bag"), b);
-  const auto err = error_of([&] { read_transitions({path("first.bag")}); });
+  const auto err = error_of<BagError>([&] { read_transitions({path("first.bag")}); });
   EXPECT_CONTAINS(err, path("first.bag") + ": no transition could be read");
   EXPECT_CONTAINS(err, "action of 1073741825 values");
 }
@@ -378,20 +367,21 @@ TEST_F(BagTest, NonFiniteRewardsAndNextObservationsAreRefused) {
   auto ts = episodes("toy", 1);
   ts[4].reward = std::numeric_limits<double>::quiet_NaN();
   write(path("reward.bag"), ts);
-  auto err = error_of([&] { read_transitions({path("reward.bag")}); });
+  auto err = error_of<BagError>([&] { read_transitions({path("reward.bag")}); });
   EXPECT_CONTAINS(err, "message 4 has a non-finite reward");
   ts = episodes("toy", 1);
   ts[7].next_observation[1] = std::numeric_limits<float>::infinity();
   write(path("next.bag"), ts);
-  err = error_of([&] { read_transitions({path("next.bag")}); });
+  err = error_of<BagError>([&] { read_transitions({path("next.bag")}); });
   EXPECT_CONTAINS(err, "message 7 has a non-finite next_observation");
 }
 
 TEST_F(BagTest, TaskNamesAreNamesNeverPaths) {
   write(path("empty.bag"), episodes("", 1));
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("empty.bag")}); }), "has no task name");
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("empty.bag")}); }),
+                  "has no task name");
   write(path("path.bag"), episodes("../../etc/passwd", 1));
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("path.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("path.bag")}); }),
                   "task '../../etc/passwd', which is not a task name");
   write(path("unknown.bag"), episodes("foo_bar", 1));
   std::vector<std::string> warnings;
@@ -403,7 +393,7 @@ TEST_F(BagTest, TaskNamesAreNamesNeverPaths) {
 
 TEST_F(BagTest, FifoIsRefusedNotOpened) {
   ASSERT_EQ(::mkfifo(path("fifo.bag").c_str(), 0600), 0);
-  EXPECT_CONTAINS(error_of([&] { read_transitions({path("fifo.bag")}); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_transitions({path("fifo.bag")}); }),
                   path("fifo.bag") + ": not a regular file");
 }
 

@@ -6,12 +6,14 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/errors.h"
 #include "common/scratch_dir.h"
 #include "ntk_sac/Frame.h"
 #include "ntk_sac/bag/transition_bag.h"
 
 namespace ntk_sac::bag {
 namespace {
+using test::error_of;
 
 namespace fs = std::filesystem;
 
@@ -66,18 +68,6 @@ void write_pixel_bag(const std::string& file, int episodes, int steps) {
   write_pixel_bag(file, episodes, steps, [](pretrain::Frame&) {});
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const BagError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-#define EXPECT_CONTAINS(text, part) \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
-
 TEST_F(PixelBagTest, TransitionsAndFramesRoundTripAsStacks) {
   write_pixel_bag(path("p.bag"), 2, 4);
   EXPECT_TRUE(has_frames(path("p.bag")));
@@ -120,7 +110,8 @@ TEST_F(PixelBagTest, StateBagIsNotAPixelBag) {
     w.close();
   }
   EXPECT_FALSE(has_frames(path("s.bag")));
-  const auto err = error_of([&] { read_pixel_experience({path("s.bag")}, {}, 3, kSize); });
+  const auto err =
+      error_of<BagError>([&] { read_pixel_experience({path("s.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err, path("s.bag"));
   EXPECT_CONTAINS(err, "not a pixel bag");
 }
@@ -138,18 +129,20 @@ TEST_F(PixelBagTest, WrongFrameSizeNamesBagAndMessage) {
   write_pixel_bag(path("big.bag"), 1, 3, [](pretrain::Frame& f) {
     if (f.step == 2) f = frame(f.episode, f.step, kSize + 1);
   });
-  const auto err = error_of([&] { read_pixel_experience({path("big.bag")}, {}, 3, kSize); });
+  const auto err =
+      error_of<BagError>([&] { read_pixel_experience({path("big.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err,
                   path("big.bag") + ": frame message 2 (episode 0, step 2) is 7x7, expected 6x6");
   // A short data block behind a right size.
   write_pixel_bag(path("short.bag"), 1, 3, [](pretrain::Frame& f) {
     if (f.step == 1) f.rgb.pop_back();
   });
-  const auto err2 = error_of([&] { read_pixel_experience({path("short.bag")}, {}, 3, kSize); });
+  const auto err2 =
+      error_of<BagError>([&] { read_pixel_experience({path("short.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err2, path("short.bag") + ": frame message 1 (episode 0, step 1) has a row step");
   // The critic's size is what counts: the same bag read for 8x8 frames.
   write_pixel_bag(path("ok.bag"), 1, 3);
-  EXPECT_CONTAINS(error_of([&] { read_pixel_experience({path("ok.bag")}, {}, 3, 8); }),
+  EXPECT_CONTAINS(error_of<BagError>([&] { read_pixel_experience({path("ok.bag")}, {}, 3, 8); }),
                   "is 6x6, expected 8x8");
 }
 
@@ -166,7 +159,8 @@ TEST_F(PixelBagTest, FramesOfAnotherMessageDefinitionAreRefused) {
     file.replace(at, md5.size(), std::string(md5.size(), '0'));
   ASSERT_GT(replaced, 0);
   std::ofstream(path("other.bag"), std::ios::binary) << file;
-  const auto err = error_of([&] { read_pixel_experience({path("other.bag")}, {}, 3, kSize); });
+  const auto err =
+      error_of<BagError>([&] { read_pixel_experience({path("other.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err, path("other.bag") + ": topic ");
   EXPECT_CONTAINS(err, "carries another definition of ntk_sac/Frame (md5sum " +
                            std::string(32, '0') + ", this build's is " + md5 + ")");
@@ -180,7 +174,8 @@ TEST_F(PixelBagTest, MissingFrameNamesTheTransition) {
     if (s != 1) w.write(frame(0, s + 1));  // frame 2 never written
   }
   w.close();
-  const auto err = error_of([&] { read_pixel_experience({path("gap.bag")}, {}, 3, kSize); });
+  const auto err =
+      error_of<BagError>([&] { read_pixel_experience({path("gap.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err, path("gap.bag"));
   EXPECT_CONTAINS(err, "transition 2 (episode 0, step 2) has no frame of step 2");
 }
@@ -189,9 +184,10 @@ TEST_F(PixelBagTest, FramesOfAnotherTaskAreRefused) {
   write_pixel_bag(path("mixed.bag"), 1, 3, [](pretrain::Frame& f) {
     if (f.step == 2) f.task = "cheetah_run";
   });
-  EXPECT_CONTAINS(error_of([&] { read_pixel_experience({path("mixed.bag")}, {}, 3, kSize); }),
-                  path("mixed.bag") + ": frame message 2 (episode 0, step 2) is of task " +
-                      "'cheetah_run', the transitions of 'cartpole_swingup'");
+  EXPECT_CONTAINS(
+      error_of<BagError>([&] { read_pixel_experience({path("mixed.bag")}, {}, 3, kSize); }),
+      path("mixed.bag") + ": frame message 2 (episode 0, step 2) is of task " +
+          "'cheetah_run', the transitions of 'cartpole_swingup'");
 }
 
 TEST_F(PixelBagTest, MaxTransitionsReadsTheFirstOnesWithTheirFrames) {
@@ -219,7 +215,8 @@ TEST_F(PixelBagTest, AnUnindexedPixelBagIsRefusedWithTheRepair) {
   bytes << std::ifstream(path("p.bag"), std::ios::binary).rdbuf();
   std::ofstream(path("cut.bag"), std::ios::binary) << bytes.str().substr(0, bytes.str().size() / 2);
   EXPECT_EQ(read_transitions({path("cut.bag")}).warnings.size(), 1u);
-  const auto err = error_of([&] { read_pixel_experience({path("cut.bag")}, {}, 3, kSize); });
+  const auto err =
+      error_of<BagError>([&] { read_pixel_experience({path("cut.bag")}, {}, 3, kSize); });
   EXPECT_CONTAINS(err, path("cut.bag") + ": its frames need a bag rosbag can read (");
   EXPECT_CONTAINS(err, "`rosbag reindex` can repair the file");
 }

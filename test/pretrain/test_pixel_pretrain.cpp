@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <random>
 
+#include "common/errors.h"
 #include "common/scratch_dir.h"
 #include "ntk_sac/nn/init.h"
 #include "ntk_sac/nn/safetensors.h"
@@ -17,9 +18,6 @@ namespace ntk_sac::pretrain {
 namespace {
 
 namespace fs = std::filesystem;
-
-#define EXPECT_CONTAINS(text, part) \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
 
 // 2 frames of 7x7 RGB -> conv stride 2 (3x3) -> conv stride 1 (1x1) -> 3 features | 4 relu.
 PixelCriticSpec tiny_spec() {

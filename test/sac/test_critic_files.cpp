@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <random>
 
+#include "common/errors.h"
 #include "ntk_sac/sac/critic.h"
 
 namespace ntk_sac::sac {
@@ -50,9 +51,6 @@ class CriticFile : public ::testing::Test {
   std::string path_;
   CriticSpec spec_;
 };
-
-#define EXPECT_CONTAINS(text, part) \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
 
 TEST_F(CriticFile, HiddenMetadataIsCheckedAgainstTheTensors) {
   // 256 x 100000000 would need ~100 GB: the tensors (16 x 4) say otherwise, so nothing is built.

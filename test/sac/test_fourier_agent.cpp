@@ -6,9 +6,9 @@
 
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <random>
 
+#include "common/errors.h"
 #include "common/scratch_dir.h"
 #include "ntk_sac/nn/blas.h"
 #include "ntk_sac/sac/agent.h"
@@ -19,6 +19,7 @@
 
 namespace ntk_sac::sac {
 namespace {
+using test::error_of;
 namespace fs = std::filesystem;
 
 using test::fresh_dir;
@@ -43,15 +44,6 @@ TrainConfig tiny(const fs::path& out) {
   c.sac.actor_features = nn::FeatureKind::kLff;
   c.sac.fourier_scale = 1e-2;
   return c;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 TEST(FourierSettings, AutoScaleIsTheTaskPresetAndWidthsAreFfns) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "common/errors.h"
 #include "common/run_files.h"
 #include "common/scratch_dir.h"
 #include "ntk_sac/nn/safetensors.h"
@@ -16,6 +17,7 @@
 
 namespace ntk_sac::sac {
 namespace {
+using test::error_of;
 namespace fs = std::filesystem;
 
 using test::fresh_dir;
@@ -34,16 +36,6 @@ bool session(TrainConfig c, const std::function<bool(TrainingLoop&)>& stop = {})
 }
 
 // The first message of what `make` throws.
-template <typename F>
-std::string error_of(F make) {
-  try {
-    make();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
 // A pixel critic file (what `pretrain` on a pixel bag writes) starts a pixel run: the run's
 // critic_init.safetensors is that critic, and it moved the agent's initial critic.
 TEST(PixelTraining, StartsFromAPixelCriticFile) {
