@@ -36,6 +36,7 @@
 #include "ntk_sac/study/study.h"
 #include "ntk_sac/support/atomic_file.h"
 #include "ntk_sac/support/duration.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace ntk_sac::cli {
@@ -256,16 +257,15 @@ int threads_per_run(int jobs, int threads) {
 std::int64_t steps_done(const study::Run& run, const std::string& dir) {
   const fs::path rdir = fs::path(dir) / run.id;
   if (fs::exists(rdir / "done")) return run.config.steps;
-  std::ifstream in(rdir / "train" / "train.csv");
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
+  const fs::path csv = rdir / "train" / "train.csv";
+  if (!fs::exists(csv)) return 0;  // not started
+  const std::string last = support::last_nonempty_line(support::read_regular_file(csv.string()));
   if (last.empty() || !std::isdigit(static_cast<unsigned char>(last[0]))) return 0;  // header
   std::int64_t step = 0;
   const auto [end, error] = std::from_chars(last.data(), last.data() + last.size(), step);
   if (error != std::errc() || (end != last.data() + last.size() && *end != ','))
-    throw std::runtime_error((rdir / "train" / "train.csv").string() + ": the last row ('" +
-                             last.substr(0, 80) + "') does not start with a step count");
+    throw std::runtime_error(csv.string() + ": the last row ('" + last.substr(0, 80) +
+                             "') does not start with a step count");
   return std::min<std::int64_t>(step, run.config.steps);
 }
 
@@ -418,9 +418,9 @@ PairedDifference paired_difference(const SeedCurves& condition, const SeedCurves
 
 // The NTK ratio (mean |off-diagonal| / mean diagonal) of head 1 before and after pretraining.
 std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
-  std::ifstream in(json);
-  if (!in) return std::nullopt;
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (!fs::exists(json)) return std::nullopt;
+  const nlohmann::json j =
+      nlohmann::json::parse(support::read_regular_file(json.string()), nullptr, false);
   if (j.is_discarded() || !j.contains("before") || !j.contains("after") || j["before"].empty() ||
       j["after"].empty())
     return std::nullopt;
@@ -430,12 +430,11 @@ std::optional<std::pair<double, double>> ntk_ratios(const fs::path& json) {
 // A run's wall time so far: the wall_s of the last row of its episodes.csv (training, evaluation
 // and checkpoints, summed over the sessions of a resumed run; not collection or pretraining).
 std::optional<double> wall_seconds(const fs::path& episodes) {
-  std::ifstream in(episodes);
-  std::string line, last;
-  if (!std::getline(in, line) || line.size() < 7 || line.compare(line.size() - 7, 7, ",wall_s"))
-    return std::nullopt;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
+  if (!fs::exists(episodes)) return std::nullopt;
+  const std::string text = support::read_regular_file(episodes.string());
+  const std::string header = text.substr(0, text.find('\n'));
+  if (header.size() < 7 || header.compare(header.size() - 7, 7, ",wall_s")) return std::nullopt;
+  const std::string last = support::last_nonempty_line(text);
   const auto comma = last.rfind(',');
   if (comma == std::string::npos) return std::nullopt;
   char* end = nullptr;
@@ -451,17 +450,26 @@ struct NtkCurve {
 };
 NtkCurve read_ntk_csv(const fs::path& path) {
   NtkCurve c;
-  std::ifstream in(path);
+  std::istringstream in(support::read_regular_file(path.string()));
   std::string line;
   std::getline(in, line);  // header: step,updates,...,ratio(4),...,td_interference_ratio(8)
-  while (std::getline(in, line)) {
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    const auto bad_row = [&] {
+      return std::runtime_error("report: " + path.string() + " line " + std::to_string(n) +
+                                ": bad row '" + line.substr(0, 80) + "'");
+    };
     std::vector<std::string> f;
     std::istringstream fields(line);
     for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
-    if (f.size() != 9) throw std::runtime_error("report: " + path.string() + ": bad row " + line);
-    c.steps.push_back(std::stoll(f[0]));
-    c.ratio.push_back(std::stod(f[4]));
-    c.interference.push_back(std::stod(f[8]));
+    if (f.size() != 9) throw bad_row();
+    try {
+      c.steps.push_back(std::stoll(f[0]));
+      c.ratio.push_back(std::stod(f[4]));
+      c.interference.push_back(std::stod(f[8]));
+    } catch (const std::logic_error&) {  // stoll/stod: not a number, or out of range
+      throw bad_row();
+    }
   }
   return c;
 }

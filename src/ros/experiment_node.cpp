@@ -13,6 +13,7 @@
 #include "ntk_sac/PretrainCritic.h"
 #include "ntk_sac/pretrain/critic_io.h"
 #include "ntk_sac/ros/params.h"
+#include "ntk_sac/support/files.h"
 #include "ntk_sac/tasks/task.h"
 
 namespace fs = std::filesystem;
@@ -21,13 +22,14 @@ namespace ntk_sac::ros_nodes {
 
 namespace {
 
+// The last row of a run's log for the summary; "" (and a warning) if it cannot be read.
 std::string last_line(const std::string& path) {
-  std::ifstream in(path);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (!line.empty()) last = line;
+  try {
+    return support::last_nonempty_line(support::read_regular_file(path));
+  } catch (const support::FileError& e) {
+    ROS_WARN_STREAM("experiment: " << e.what());
+    return "";
   }
-  return last;
 }
 
 void write_metrics(std::ofstream& out, const char* name, const ntk_sac::NtkMetrics& m) {

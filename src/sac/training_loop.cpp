@@ -101,8 +101,13 @@ void keep_rows(const fs::path& path, std::int64_t rows, const std::string& heade
                std::size_t step_column, std::int64_t max_step) {
   const std::string where = "run directory: " + path.string();
   const std::string advice = "; the run cannot be resumed from it (use another out)";
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(where + " is missing" + advice);
+  if (!fs::exists(path)) throw std::invalid_argument(where + " is missing" + advice);
+  std::istringstream in;
+  try {
+    in.str(support::read_regular_file(path.string()));
+  } catch (const support::FileError& e) {
+    throw std::invalid_argument("run directory: " + std::string(e.what()) + advice);
+  }
   std::string line, kept;
   if (!std::getline(in, line) || line != header)
     throw std::invalid_argument(where + " does not start with '" + header + "'" + advice);
@@ -123,7 +128,6 @@ void keep_rows(const fs::path& path, std::int64_t rows, const std::string& heade
   if (n < rows)
     throw std::invalid_argument(where + " has " + std::to_string(n) +
                                 " rows, its checkpoint counts " + std::to_string(rows) + advice);
-  in.close();
   write_file(path, kept);
 }
 

@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
+
+#include "ntk_sac/support/files.h"
 
 namespace ntk_sac::study {
 
@@ -45,8 +46,7 @@ Interval bootstrap_mean(const std::vector<double>& values, double level, int res
 }
 
 Curve read_eval_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
+  std::istringstream in(support::read_regular_file(path));
   std::string line;
   if (!std::getline(in, line) || line.rfind("step,mean_return", 0) != 0)
     throw std::runtime_error(path + ": not an eval.csv (no step,mean_return header)");

@@ -73,4 +73,12 @@ std::string read_regular_file(const std::string& path, std::uint64_t max_bytes) 
   return content;
 }
 
+std::string last_nonempty_line(const std::string& text) {
+  const std::size_t last = text.find_last_not_of('\n');  // empty lines are runs of newlines
+  if (last == std::string::npos) return "";
+  const std::size_t newline = text.rfind('\n', last);
+  const std::size_t first = newline == std::string::npos ? 0 : newline + 1;
+  return text.substr(first, last + 1 - first);
+}
+
 }  // namespace ntk_sac::support

@@ -1,7 +1,8 @@
 // Study files: expansion into paired runs, errors named with their line, the study directory's
 // claim; the statistics of curves: the bootstrap interval against a known distribution, AUC and
-// steps to threshold on hand-made curves.
+// steps to threshold on hand-made curves; an eval.csv that is a FIFO is refused.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
+#include "ntk_sac/support/files.h"
 
 namespace ntk_sac::study {
 namespace {
@@ -194,6 +196,15 @@ TEST(Statistics, ReadsEvalCsvAndNamesBadRows) {
     ADD_FAILURE();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
+  ASSERT_EQ(::mkfifo(p.c_str(), 0600), 0);  // refused at once, never waited on
+  try {
+    read_eval_csv(p.string());
+    ADD_FAILURE();
+  } catch (const support::FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file (a FIFO)"), std::string::npos)
+        << e.what();
   }
   fs::remove(p);
 }

@@ -24,4 +24,8 @@ void require_regular_file(const std::string& path);
 std::string read_regular_file(const std::string& path,
                               std::uint64_t max_bytes = std::numeric_limits<std::uint64_t>::max());
 
+/// The last line of `text` that is not empty, without its newline; "" if there is none. A log's
+/// last row, read while the log may be appended to.
+std::string last_nonempty_line(const std::string& text);
+
 }  // namespace ntk_sac::support
