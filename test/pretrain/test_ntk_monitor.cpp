@@ -105,8 +105,7 @@ TEST(NtkMonitor, MonitoringChangesNothingElseAndSurvivesResume) {
   run(tiny(off, 0));
   run(tiny(on, 300));
   EXPECT_FALSE(fs::exists(off / "ntk.csv"));
-  EXPECT_EQ(test::read_file(off / "eval.csv"), test::read_file(on / "eval.csv"));
-  EXPECT_EQ(test::read_file(off / "train.csv"), test::read_file(on / "train.csv"));
+  test::expect_same_logs(off, on);
   EXPECT_EQ(test::read_file(off / "critic.safetensors"),
             test::read_file(on / "critic.safetensors"));
   {  // interrupted between two rows, then resumed: the same ntk.csv
@@ -116,7 +115,7 @@ TEST(NtkMonitor, MonitoringChangesNothingElseAndSurvivesResume) {
   }
   EXPECT_EQ(rows(resumed / "ntk.csv").size(), 2u);  // updates 0 and 300
   run(tiny(resumed, 300));
-  EXPECT_EQ(test::read_file(on / "ntk.csv"), test::read_file(resumed / "ntk.csv"));
+  test::expect_same_logs(on, resumed, {"ntk.csv"});
   EXPECT_EQ(test::read_file(on / "ntk_probe.safetensors"),
             test::read_file(resumed / "ntk_probe.safetensors"));
   for (const auto& d : {off, on, resumed}) fs::remove_all(d);
