@@ -20,6 +20,7 @@ cut by the shutdown is run again first). Needs Debian's python3-torch and python
 """
 import math
 import os
+import sys
 import threading
 import time
 
@@ -30,6 +31,9 @@ import torch.nn.functional as F
 
 from ntk_sac.msg import Action, Observation, TaskInfo
 from ntk_sac.srv import Reset
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))  # also through catkin's relay
+from ntk_sac_torch import SquashedNormal  # noqa: E402
 
 
 def mlp(inputs, hidden, outputs):
@@ -69,11 +73,9 @@ class Sac:
 
     def sample(self, obs):
         """Reparameterised a = tanh(u), u ~ N(mu, std), and log pi(a) summed over dimensions."""
-        mu, std = self.dist(obs)
-        u = mu + std * torch.randn_like(mu)
-        log_n = -0.5 * ((u - mu) / std) ** 2 - std.log() - 0.5 * math.log(2 * math.pi)
-        log_det = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
-        return torch.tanh(u), (log_n - log_det).sum(-1, keepdim=True)
+        pi = SquashedNormal(*self.dist(obs))
+        a = pi.rsample()
+        return a, pi.log_prob(a).sum(-1, keepdim=True)
 
     def act(self, obs, deterministic):
         with torch.no_grad():
