@@ -238,7 +238,11 @@ class Node:
         self.csv.flush()
 
     def on_info(self, msg):
-        if self.agent is None:
+        # Under the lock: an observation arriving meanwhile waits until the learner is whole
+        # (made and resumed: its step, episode step and generators), never acts on half of it.
+        with self.lock:
+            if self.agent is not None:
+                return
             self.act_dim = msg.action_dim
             task = {"task": msg.task, "obs_dim": msg.obs_dim, "action_dim": msg.action_dim}
             if self.saved is not None:
