@@ -510,13 +510,17 @@ int report(const std::string& dir, bool partial) {
         ++missing;
         continue;
       }
+      study::Curve c = study::read_eval_csv(eval.string());
+      if (c.steps.empty()) {  // started, not yet evaluated: none of its files is drawn
+        ++missing;
+        continue;
+      }
       if (!done) ++under_way;
       // Environment steps on every axis: a pixel run's step is a frame of action_repeat controls.
       sac::TrainConfig resolved = r.config;
       sac::resolve_action_repeat(resolved);
-      study::Curve c = study::read_eval_csv(eval.string());
       for (auto& step : c.steps) step *= resolved.action_repeat;
-      if (!c.steps.empty()) by_condition[r.condition][r.seed] = std::move(c);
+      by_condition[r.condition][r.seed] = std::move(c);
       const fs::path ntk = fs::path(r.config.out) / "ntk.csv";
       if (fs::exists(ntk)) {
         NtkCurve n = read_ntk_csv(ntk);

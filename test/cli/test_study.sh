@@ -168,6 +168,22 @@ if "$bin" study report "$tmp/partial" >"$tmp/partial1.log" 2>&1 &&
   pass "a run under way: left out, or with --partial included to its last evaluation"; else
   fail "report --partial"; cat "$tmp/partial1.log" "$tmp/partial2.log" "$tmp/partial/report/summary.csv" >&2; fi
 
+# 4a'. A run that has begun but not yet evaluated (eval.csv a header, ntk.csv its first rows) is
+# left out whole: its NTK rows must not be averaged with the other seeds' curves.
+cp -r "$tmp/a" "$tmp/begun"
+begun=$tmp/begun/cartpole_balance/random_init/seed2
+rm "$begun/done"
+head -1 "$begun/train/eval.csv" >"$tmp/eval0" && mv "$tmp/eval0" "$begun/train/eval.csv"
+if "$bin" study report --partial "$tmp/begun" >"$tmp/begun.log" 2>&1 &&
+  grep -q "1 runs without an evaluation yet, left out" "$tmp/begun.log" &&
+  ! grep -q "under way, included" "$tmp/begun.log" &&
+  grep -q "^cartpole_balance,random_init,1,2500," "$tmp/begun/report/summary.csv" &&
+  [ -z "$(awk -F, '$2 == "random_init" && $8 != 1' "$tmp/begun/report/ntk_curves.csv" | grep -v '^task,')" ] &&
+  grep -q "^cartpole_balance,random_init," "$tmp/begun/report/ntk_curves.csv"; then
+  pass "a run not yet evaluated: left out of the curves and of the NTK curves"; else
+  fail "report --partial of a run not yet evaluated"
+  cat "$tmp/begun.log" "$tmp/begun/report/summary.csv" "$tmp/begun/report/ntk_curves.csv" >&2; fi
+
 # 4b. The archive of the study (scripts/archive_study.sh: no checkpoints or bags) redraws the
 # same tables, and a study run on a copy of it finds every run finished.
 if "$repo/scripts/archive_study.sh" "$tmp/a" "$tmp/archive" >"$tmp/archive.log" 2>&1 &&
