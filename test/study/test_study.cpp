@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 
+#include "common/errors.h"
 #include "ntk_sac/sac/settings.h"
 #include "ntk_sac/study/statistics.h"
 #include "ntk_sac/study/study.h"
@@ -199,13 +200,8 @@ TEST(Statistics, ReadsEvalCsvAndNamesBadRows) {
   }
   fs::remove(p);
   ASSERT_EQ(::mkfifo(p.c_str(), 0600), 0);  // refused at once, never waited on
-  try {
-    read_eval_csv(p.string());
-    ADD_FAILURE();
-  } catch (const support::FileError& e) {
-    EXPECT_NE(std::string(e.what()).find("not a regular file (a FIFO)"), std::string::npos)
-        << e.what();
-  }
+  EXPECT_CONTAINS(test::error_of<support::FileError>([&] { read_eval_csv(p.string()); }),
+                  "not a regular file (a FIFO)");
   fs::remove(p);
 }
 
