@@ -4,19 +4,8 @@
 # .bag.active left). A relative run_dir lands in the directory roslaunch was started in.
 # Usage: multi_seed_ends.sh DEVEL_PREFIX
 set -eo pipefail
-devel=$1
-export PATH=/usr/bin:$PATH ROS_HOSTNAME=localhost
-# shellcheck disable=SC1091
-source "$devel/setup.bash"
-set -u
-work=$(mktemp -d /tmp/ntk_sac_multi_seed_ends.XXXXXX)
-trap 'rm -rf "$work"' EXIT
-export ROS_HOME=${ROS_HOME:-$work/ros_home}
-# A master of its own on a free port (roslaunch starts it), so that no other graph is disturbed.
-port=$(/usr/bin/python3 -c \
-  'import socket; s = socket.socket(); s.bind(("localhost", 0)); print(s.getsockname()[1])')
-export ROS_MASTER_URI=http://localhost:$port
-
+# shellcheck source-path=SCRIPTDIR source=own_graph.sh
+source "$(dirname "$0")/own_graph.sh" "$1" multi_seed_ends
 cd "$work"
 start=$(date +%s)
 status=0

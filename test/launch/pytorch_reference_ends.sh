@@ -15,24 +15,13 @@
 # (python3-torch) is not installed.
 # Usage: pytorch_reference_ends.sh DEVEL_PREFIX [state|pixels]
 set -eo pipefail
-devel=$1
 mode=${2:-state}
-export PATH=/usr/bin:$PATH ROS_HOSTNAME=localhost
 if ! /usr/bin/python3 -c 'import torch' 2>/dev/null; then
   echo "SKIPPED: PyTorch is not installed (scripts/install_deps.sh --bench installs python3-torch)"
   exit 77
 fi
-# shellcheck disable=SC1091
-source "$devel/setup.bash"
-set -u
-work=$(mktemp -d /tmp/ntk_sac_pytorch_reference_ends.XXXXXX)
-trap 'rm -rf "$work"' EXIT
-export ROS_HOME=${ROS_HOME:-$work/ros_home}
-# A master of its own on a free port (roslaunch starts it), so that no other graph is disturbed.
-port=$(/usr/bin/python3 -c \
-  'import socket; s = socket.socket(); s.bind(("localhost", 0)); print(s.getsockname()[1])')
-export ROS_MASTER_URI=http://localhost:$port
-
+# shellcheck source-path=SCRIPTDIR source=own_graph.sh
+source "$(dirname "$0")/own_graph.sh" "$1" pytorch_reference_ends
 cd "$work"
 start=$(date +%s)
 if [ "$mode" = pixels ]; then
