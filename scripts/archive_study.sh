@@ -25,12 +25,12 @@ while IFS= read -r done_file; do
   run=$(dirname "$done_file")
   rel=${run#"$src"/}
   mkdir -p "$dest/$rel/train"
-  for f in run.yaml done log.txt pretrain.json; do
+  for f in run.yaml "done" log.txt pretrain.json; do
     [ -f "$run/$f" ] && cp "$run/$f" "$dest/$rel/"
   done
   for f in config.yaml train.csv eval.csv episodes.csv ntk.csv ntk_probe.safetensors; do
     [ -f "$run/train/$f" ] && cp "$run/train/$f" "$dest/$rel/train/"
   done
   runs=$((runs + 1))
-done < <(find "$src" -mindepth 2 -name done -type f | sort)
+done < <(find "$src" -mindepth 2 -name "done" -type f | sort)
 echo "archive_study.sh: $runs finished runs of $src in $dest ($(du -sh "$dest" | cut -f1))"

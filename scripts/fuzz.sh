@@ -20,12 +20,12 @@ command -v clang++ >/dev/null || { echo "fuzz: clang++ missing (scripts/install_
   { echo "fuzz: build the package first (scripts/build.sh)" >&2; exit 2; }
 mkdir -p "$out"
 
-flags=(-std=c++17 -g -O1 -march=native -fsanitize=fuzzer,address,undefined
+flags=(-std=c++17 -g -O1 -march=native "-fsanitize=fuzzer,address,undefined"
   -fno-sanitize-recover=undefined -I"$repo/include" -I"$ws/devel/include" -isystem /usr/include/eigen3
   -DNTK_SAC_SOURCE_CONFIG_DIR="\"$repo/config\"")
 # Debian's ROS headers outside /usr/include proper (rosbag's pluginlib, class_loader, ...).
 for d in pluginlib class_loader ament_index_cpp rcpputils rcutils xmlrpcpp; do flags+=(-isystem "/usr/include/$d"); done
-links=(-L"$lib" -Wl,-rpath,"$lib")
+links=(-L"$lib" "-Wl,-rpath,$lib")
 # target: the sources under test (instrumented), then the libraries for the rest.
 declare -A sources=(
   [safetensors]="src/nn/safetensors.cpp src/support/files.cpp src/sac/critic.cpp"

@@ -6,6 +6,8 @@ export DEBIAN_FRONTEND=noninteractive
 packages=(
   # toolchain
   g++ make cmake git clang-format
+  # linters of the scripts (scripts/test.sh)
+  shellcheck pyflakes3
   # ROS 1 as Debian ships it (see docs/ros_on_debian.md)
   catkin catkin-lint ros-message-generation ros-message-runtime ros-std-msgs ros-rosgraph-msgs
   ros-sensor-msgs ros-geometry-msgs

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Runs the whole test suite: checks the formatting (clang-format), builds everything (Release)
-# with the tests, checks the package with catkin_lint, then runs every gtest and rostest through
-# ctest. Exits non-zero on any failure; the last line is ctest's summary. Needs the packages of scripts/install_deps.sh.
+# Runs the whole test suite: checks the formatting (clang-format) and the shell and Python scripts
+# (shellcheck, pyflakes), builds everything (Release) with the tests, checks the package with
+# catkin_lint, then runs every gtest and rostest through ctest. Exits non-zero on any failure; the
+# last line is ctest's summary. Needs the packages of scripts/install_deps.sh.
 # Usage: scripts/test.sh [--sanitize [--gtests]]
 #   --sanitize  the tests built with AddressSanitizer and UndefinedBehaviorSanitizer
 #               (scripts/build.sh --sanitize; build/ws_asan), without the format and lint checks:
@@ -47,7 +48,12 @@ fi
 export ROS_HOME=${ROS_HOME:-$ws/ros_home} ROS_LOG_DIR=${ROS_LOG_DIR:-$ws/ros_home/log}
 
 echo "== clang-format"
-find "$repo"/{include,src,test,bench} -name '*.cpp' -o -name '*.h' | xargs clang-format --dry-run -Werror
+find "$repo"/{include,src,test,bench} \( -name '*.cpp' -o -name '*.h' \) -print0 |
+  xargs -0 clang-format --dry-run -Werror
+
+echo "== shellcheck, pyflakes"
+find "$repo"/{scripts,test,bench} -name '*.sh' -print0 | xargs -0 shellcheck -x -S warning "$repo/.ci/run"
+find "$repo"/{scripts,test,bench} -name '*.py' -print0 | xargs -0 pyflakes3
 
 echo "== build"
 "$repo/scripts/build.sh" all tests

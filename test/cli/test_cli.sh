@@ -151,7 +151,7 @@ else fail "collect after SIGINT: rosbag info: $(cat "$tmp/info")"; fi
 # train: Ctrl-C saves a checkpoint (130); the same command resumes and runs to the end.
 run=$tmp/run
 # An array, not a function: `$!` of a backgrounded function would be a subshell, not ntk_sac.
-train=("$bin" train --task cartpole_swingup --steps 30000 --seed-steps 200 --hidden 32,32
+train=("$bin" train --task cartpole_swingup --steps 30000 --seed-steps 200 --hidden "32,32"
   --batch 32 --eval-every 15000 --eval-episodes 1 --threads 1 --out "$run")
 "${train[@]}" >"$tmp/train1" 2>&1 &
 pid=$!
@@ -174,7 +174,7 @@ else fail "train resume: exit $status: $(tail -5 "$tmp/train2")"; fi
 # ---- resuming a damaged run directory -----------------------------------------------------------
 # A cut train.csv row or an absurd step count in the checkpoint stops the resume, named (exit 2).
 damaged=$tmp/damaged
-short=("$bin" train --task cartpole_swingup --seed-steps 100 --hidden 16,16 --batch 16
+short=("$bin" train --task cartpole_swingup --seed-steps 100 --hidden "16,16" --batch 16
   --eval-every 100000 --eval-episodes 1 --log-every 50 --threads 1 --out "$damaged")
 "${short[@]}" --steps 300 >/dev/null 2>&1 || fail "train of the run to damage"
 cp "$damaged/train.csv" "$tmp/train.csv.good"

@@ -90,7 +90,7 @@ no_temporaries "$disk" "ntk"
 # ---- train: a run directory whose next checkpoint does not fit ----------------------------------
 rm -f "$disk/filler" "$disk"/*.sum "$disk"/K.* "$disk"/critic.safetensors "$disk"/experience.bag
 run=$disk/run
-train=("$bin" train --task cartpole_swingup --seed-steps 200 --hidden 64,64 --batch 32
+train=("$bin" train --task cartpole_swingup --seed-steps 200 --hidden "64,64" --batch 32
   --eval-every 1000 --eval-episodes 1 --threads 1 --checkpoint-every 1000 --out "$run")
 "${train[@]}" --steps 1000 >"$tmp/out" 2>&1 || fail "train: the first 1000 steps: $(tail -3 "$tmp/out")"
 remember "$run/checkpoint.safetensors" "$run/critic.safetensors" "$run/actor.safetensors"

@@ -10,7 +10,7 @@ set -uo pipefail
 bin=${1:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
 repo=${2:?usage: test_study.sh path/to/ntk_sac REPOSITORY}
 study=$repo/test/study/small_study.yaml
-# shellcheck source=checks.sh
+# shellcheck source-path=SCRIPTDIR source=checks.sh
 source "$repo/test/cli/checks.sh"
 checks_begin study_test
 

@@ -4,6 +4,7 @@ inside an <include> pass values and are not declarations), and `roslaunch --ros-
 own arg_dump) lists no argument of any of them as undocumented.
 Usage: check_arg_docs.py REPO"""
 import glob
+import importlib.util
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -30,11 +31,8 @@ def main(repo):
     others = os.environ.get("ROS_PACKAGE_PATH", "/usr/share").split(os.pathsep)
     os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([repo] + [p for p in others if p])
     os.environ.setdefault("ROS_HOME", "/tmp")
-    try:
-        import roslaunch.arg_dump  # noqa: F401
-        have_roslaunch = True
-    except ImportError:
-        have_roslaunch = False
+    have_roslaunch = importlib.util.find_spec("roslaunch") is not None
+    if not have_roslaunch:
         print("roslaunch not importable: checking the XML only")
     files = sorted(glob.glob(os.path.join(repo, "launch", "*.launch")))
     failures = 0
