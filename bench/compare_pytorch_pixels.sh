@@ -2,7 +2,8 @@
 # The pixel encoder's forward+backward and one SAC+AE update at batch 128 on 2 threads, ntk_sac
 # (`ntk_sac bench pixels --quick`) against PyTorch (bench/pytorch_pixels.py, the same
 # architecture), side by side: ROUNDS rounds, each timing ntk_sac then PyTorch, so that a busy
-# spell of the shared machine hits both. Prints each round's medians, ratios and load.
+# spell of the shared machine hits both. Prints each round's medians, ratios and load, then the
+# memory: what our agent holds on the heap once warm, PyTorch's peak resident memory.
 # Usage: bench/compare_pytorch_pixels.sh [ROUNDS] [REPS] (needs the ntk_sac tool and python3-torch)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -29,4 +30,8 @@ for r in $(seq 1 "$rounds"); do
     "$r" "$enc_a" "$enc_pct" "$enc_b" "$(awk -v a="$enc_a" -v b="$enc_b" 'BEGIN { print a / b }')" \
     "$upd_a" "$upd_b" "$(awk -v a="$upd_a" -v b="$upd_b" 'BEGIN { print a / b }')" \
     "$(cut -d' ' -f1 /proc/loadavg)"
+  heap_a=$(sed -n 's/.*SAC+AE (decoder)  threads 2:.*agent heap \([0-9]*\) MB.*/\1/p' <<<"$ours")
+  peak_b=$(sed -n 's/.*SAC+AE update median.*peak resident \([0-9]*\) MB, \([0-9]*\) MB before.*/\1 \2/p' <<<"$theirs")
+  printf 'round %d  memory: ntk_sac agent %s MB on the heap  |  PyTorch peak resident %s MB, %s MB of it before the agent (torch itself)\n' \
+    "$r" "$heap_a" "${peak_b% *}" "${peak_b#* }"
 done

@@ -8,11 +8,13 @@ ours:
       soft targets on even steps (tau 0.01 heads, 0.05 encoder), decoder and encoder on the
       reconstruction + latent loss, decoder weight decay.
 Frames are 9x84x84 (frame stack 3), one action dimension (cartpole), trunks 1024 x 2.
-Prints "encoder forward+backward median X ms" and "SAC+AE update median Y ms".
+Prints "encoder forward+backward median X ms" and "SAC+AE update median Y ms", with the process's
+peak resident memory and its resident memory before the agent was built.
 Usage: bench/pytorch_pixels.py [--threads 2] [--batch 128] [--reps 5] (Debian's python3-torch)
 """
 import argparse
 import os
+import resource
 import statistics
 import sys
 import time
@@ -34,6 +36,11 @@ def median_ms(fn, reps, warmup=2):
     return 1e3 * statistics.median(times)
 
 
+def resident_mb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--threads", type=int, default=2)
@@ -53,11 +60,14 @@ def main():
 
     print(f"torch {torch.__version__} threads={args.threads} mkldnn={torch.backends.mkldnn.is_available()} "
           f"batch={b}: encoder forward+backward median {median_ms(encoder_step, args.reps):.1f} ms", flush=True)
+    resident_before = resident_mb()
     agent = SacAe((9, 84, 84), 1, {"hidden": [1024, 1024], "feature_dim": 50}, 1000, seed=1)
     action, reward = torch.rand(b, 1) * 2 - 1, torch.rand(b, 1)
     next_obs = torch.randint(0, 256, (b, 9, 84, 84)).float()
     update_ms = median_ms(lambda step: agent.update(obs, action, reward, next_obs, step), args.reps)
-    print(f"torch threads={args.threads} batch={b}: SAC+AE update median {update_ms:.1f} ms")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
+    print(f"torch threads={args.threads} batch={b}: SAC+AE update median {update_ms:.1f} ms  "
+          f"peak resident {peak:.0f} MB, {resident_before:.0f} MB before the agent was built")
 
 
 if __name__ == "__main__":

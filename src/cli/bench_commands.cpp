@@ -154,6 +154,7 @@ void bench_pixel_update(bool decoder, int threads, int reps) {
   config.decoder = decoder;
   config.replay_capacity = 300;
   config.init_steps = 0;
+  const std::size_t heap_before = support::heap_bytes();
   sac::PixelSacAgent agent(1, config, 1);
   std::vector<std::uint8_t> frame(std::size_t(config.frame().size()), 100);
   const float action = 0.5f;
@@ -161,11 +162,13 @@ void bench_pixel_update(bool decoder, int threads, int reps) {
   for (int t = 0; t < 200; ++t) agent.replay().add(&action, 1.f, 1.f, frame.data());
   std::int64_t step = 0;
   const auto t = time_it([&] { agent.update(step++); }, 2, reps);
+  // Everything the agent holds once warm (its buffers are made at the first update, then kept).
+  const double heap_mb = (double(support::heap_bytes()) - double(heap_before)) / 1e6;
   std::printf(
       "pixel SAC update  batch %d  %s  threads %d: median %8.1f ms  min %8.1f ms  allocations in "
-      "timed loop: %llu\n",
+      "timed loop: %llu  agent heap %.0f MB\n",
       config.batch_size, decoder ? "SAC+AE (decoder)" : "decoder none", threads, t.median_ms,
-      t.min_ms, static_cast<unsigned long long>(t.allocations));
+      t.min_ms, static_cast<unsigned long long>(t.allocations), heap_mb);
 }
 
 // Stepping with `repeat` physics steps per agent step, then rendering the task's camera once.

@@ -53,15 +53,13 @@ void make_primitives(dnnl::algorithm algorithm, const memory::desc& src,
 
 }  // namespace
 
-void OneDnnConvolution::setup_port(Port& port, const memory::desc& user,
-                                   const memory::desc& inner) {
+void OneDnnConvolution::setup_port(Port& port, const memory::desc& user, const memory::desc& inner,
+                                   std::vector<float>& buffer) {
   const auto& engine = cpu_engine();
   port.user = memory(user, engine, DNNL_MEMORY_NONE);
-  port.buffer.clear();
   port.inner = memory();
   if (inner == user) return;
-  port.buffer.resize(inner.get_size() / sizeof(float));
-  port.inner = memory(inner, engine, port.buffer.data());
+  port.inner = memory(inner, engine, buffer.data());
   port.to_inner = dnnl::reorder(port.user, port.inner);
   port.to_user = dnnl::reorder(port.inner, port.user);
 }
@@ -159,12 +157,21 @@ void OneDnnConvolution::prepare(int rows) {
   implementations_ = names;
   const auto user_src = activation(g_.in, g_.in_layout, true),
              user_dst = activation(g_.out, g_.out_layout, true);
-  setup_port(src_, user_src, fwd_src);
-  setup_port(dst_, user_dst, fwd_dst);
-  setup_port(data_diff_dst_, user_dst, data_dy);
-  setup_port(diff_src_, user_src, data_dx);
-  setup_port(weights_src_, user_src, wei_src);
-  setup_port(weights_diff_dst_, user_dst, wei_dy);
+  auto inner_floats = [](const memory::desc& user, std::initializer_list<memory::desc> inner) {
+    std::size_t bytes = 0;
+    for (const auto& d : inner)
+      if (d != user) bytes = std::max(bytes, d.get_size());
+    return bytes / sizeof(float);
+  };
+  in_buffer_.resize(inner_floats(user_src, {fwd_src, data_dx, wei_src}));
+  out_buffer_.resize(inner_floats(user_dst, {fwd_dst, data_dy, wei_dy}));
+  setup_port(src_, user_src, fwd_src, in_buffer_);
+  setup_port(diff_src_, user_src, data_dx, in_buffer_);
+  setup_port(weights_src_, user_src, wei_src, in_buffer_);
+  setup_port(dst_, user_dst, fwd_dst, out_buffer_);
+  setup_port(data_diff_dst_, user_dst, data_dy, out_buffer_);
+  setup_port(weights_diff_dst_, user_dst, wei_dy, out_buffer_);
+  diff_dst_shared_ = data_dy != user_dst && data_dy == wei_dy;
 
   user_weights_ = memory(user_weights, engine, DNNL_MEMORY_NONE);
   auto weights_port = [&](const memory::desc& inner, memory& m, dnnl::reorder& r,
@@ -261,7 +268,9 @@ void OneDnnConvolution::backward(int rows, const float* src, const float* diff_d
       diff_bias[i] = accumulate ? diff_bias[i] + user_diff_bias_[i] : user_diff_bias_[i];
   }
   if (!diff_src) return;
-  run(backward_data_, {{DNNL_ARG_DIFF_DST, read(data_diff_dst_, diff_dst)},
+  dnnl_memory_t dy = diff_weights && diff_dst_shared_ ? data_diff_dst_.inner.get()
+                                                      : read(data_diff_dst_, diff_dst);
+  run(backward_data_, {{DNNL_ARG_DIFF_DST, dy},
                        {DNNL_ARG_WEIGHTS, weights_for(data_weights_, to_data_weights_, weights)},
                        {DNNL_ARG_DIFF_SRC, write_target(diff_src_, diff_src)},
                        {DNNL_ARG_SCRATCHPAD, scratchpad_.get()}});

@@ -34,12 +34,12 @@ class OneDnnConvolution {
  private:
   // One activation of the layer: what the caller passes (`user`) and what the primitives use.
   struct Port {
-    dnnl::memory user, inner;  // inner: only when the layouts differ
+    dnnl::memory user, inner;  // inner: only when the layouts differ (in in_buffer_/out_buffer_)
     dnnl::reorder to_inner, to_user;
-    std::vector<float> buffer;
   };
   void prepare(int rows);
-  void setup_port(Port& port, const dnnl::memory::desc& user, const dnnl::memory::desc& inner);
+  void setup_port(Port& port, const dnnl::memory::desc& user, const dnnl::memory::desc& inner,
+                  std::vector<float>& buffer);
   // The memory the primitive reads for `data`, reordered in if needed.
   dnnl_memory_t read(Port& port, const float* data);
   dnnl_memory_t write_target(Port& port, float* data);  // then finish_write
@@ -52,6 +52,11 @@ class OneDnnConvolution {
   dnnl::primitive forward_, backward_data_, backward_weights_;
   // Forward's source and destination, backward data's and backward weights' activations.
   Port src_, dst_, data_diff_dst_, diff_src_, weights_src_, weights_diff_dst_;
+  // The ports of the input's shape (src_, diff_src_, weights_src_) take turns in one buffer, those
+  // of the output's in another: no primitive uses two ports of one shape.
+  std::vector<float> in_buffer_, out_buffer_;
+  // Backward data reads diff_dst in the layout backward weights has just reordered it to.
+  bool diff_dst_shared_ = false;
   dnnl::memory user_weights_, user_bias_, diff_bias_, diff_weights_user_;
   dnnl::memory forward_weights_, data_weights_, diff_weights_;  // the primitives' layouts
   dnnl::reorder to_forward_weights_, to_data_weights_, from_diff_weights_;
