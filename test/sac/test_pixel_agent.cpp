@@ -363,8 +363,8 @@ TEST(PixelSacAgent, UpdatesHoldTheHeapSteadyAfterWarmUp) {
   const auto first = two_updates(3);  // the last of oneDNN's lazily made state, if any
   const std::size_t heap_before = support::heap_bytes();
   const auto second = two_updates(5), third = two_updates(7);
-  // Measured: ~0.9 KB more on the heap per update (3.6 KB over these four; not yet traced, see
-  // docs/sac.md). The bound catches any buffer per update, which would be megabytes here.
+  // Measured: 0 to ~0.9 KB more on the heap per update (docs/sac.md), none of it ours. The bound
+  // catches any buffer per update, which would be megabytes here.
   EXPECT_LT(support::heap_bytes(), heap_before + 16 * 1024);
   EXPECT_EQ(second, third);
   EXPECT_LE(second, first);
