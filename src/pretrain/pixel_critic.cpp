@@ -12,22 +12,6 @@
 namespace ntk_sac::pretrain {
 namespace {
 
-// The pixel agent this critic belongs to (no decoder, a replay of a few frames): it defines the
-// initialisation and the file's names and metadata.
-sac::PixelSacConfig agent_config(const PixelCriticSpec& s) {
-  sac::PixelSacConfig c;
-  c.image_size = s.image_size;
-  c.frame_stack = s.frame_stack;
-  c.filters = s.filters;
-  c.strides = s.strides;
-  c.feature_dim = s.feature_dim;
-  c.hidden = s.hidden;
-  c.decoder = false;
-  c.batch_size = 1;
-  c.replay_capacity = s.frame_stack + 1;
-  return c;
-}
-
 const char* const kPrefixes[3] = {"encoder.", "Q1.trunk.", "Q2.trunk."};
 
 template <typename T>
@@ -36,7 +20,7 @@ std::array<const nn::Network<T>*, 3> networks(const PixelCritic<T>& c) {
 }
 
 std::map<std::string, std::string> file_metadata(const PixelCriticSpec& s) {
-  sac::PixelSacAgent agent(s.action_dim, agent_config(s), 0);
+  sac::PixelSacAgent agent(s.action_dim, pixel_agent_config(s), 0);
   return agent.pixel_critic_metadata();
 }
 
@@ -61,9 +45,23 @@ int meta_int(const nn::SafeTensors& st, const std::string& key) {
 
 }  // namespace
 
+sac::PixelSacConfig pixel_agent_config(const PixelCriticSpec& s) {
+  sac::PixelSacConfig c;
+  c.image_size = s.image_size;
+  c.frame_stack = s.frame_stack;
+  c.filters = s.filters;
+  c.strides = s.strides;
+  c.feature_dim = s.feature_dim;
+  c.hidden = s.hidden;
+  c.decoder = false;
+  c.batch_size = 1;
+  c.replay_capacity = s.frame_stack + 1;
+  return c;
+}
+
 template <typename T>
 std::unique_ptr<PixelCritic<T>> make_pixel_critic(const PixelCriticSpec& spec, std::uint64_t seed) {
-  sac::PixelSacAgent agent(spec.action_dim, agent_config(spec), seed);
+  sac::PixelSacAgent agent(spec.action_dim, pixel_agent_config(spec), seed);
   nn::SafeTensors st;
   agent.save_critic(st);
   auto critic = std::make_unique<PixelCritic<T>>(spec);
@@ -110,7 +108,7 @@ std::unique_ptr<PixelCritic<T>> load_pixel_critic(const std::string& path) {
   try {
     spec.strides = nn::parse_widths(st.meta("strides"));
     spec.hidden = nn::parse_widths(st.meta("hidden"));
-    agent_config(spec).validate();
+    pixel_agent_config(spec).validate();
     if (spec.action_dim < 1 || spec.action_dim > 1024)
       throw std::invalid_argument("action_dim " + std::to_string(spec.action_dim) +
                                   " is not in [1, 1024]");

@@ -117,15 +117,9 @@ TEST(PixelNtk, MatchesNaiveJacobianGramForBothHeads) {
 
 using PixelFiles = test::ScratchDirTest;
 
+// The critic's agent, with a batch and replay to update on.
 sac::PixelSacConfig agent_config(const PixelCriticSpec& s) {
-  sac::PixelSacConfig c;
-  c.image_size = s.image_size;
-  c.frame_stack = s.frame_stack;
-  c.filters = s.filters;
-  c.strides = s.strides;
-  c.feature_dim = s.feature_dim;
-  c.hidden = s.hidden;
-  c.decoder = false;
+  sac::PixelSacConfig c = pixel_agent_config(s);
   c.batch_size = 2;
   c.replay_capacity = 8;
   return c;

@@ -14,8 +14,13 @@
 #include "ntk_sac/nn/network.h"
 #include "ntk_sac/pretrain/objective.h"
 #include "ntk_sac/pretrain/pixel_ntk.h"
+#include "ntk_sac/sac/config.h"
 
 namespace ntk_sac::pretrain {
+
+/// The pixel agent a critic of this spec belongs to (no decoder, the smallest replay): it defines
+/// the critic's initialisation and its file's names and metadata.
+sac::PixelSacConfig pixel_agent_config(const PixelCriticSpec& spec);
 
 /// A fresh critic initialised exactly as sac::PixelSacAgent's with the same seed (pytorch_sac_ae's
 /// weight_init), so a pretrained run and its baseline start from the same critic.
