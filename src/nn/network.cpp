@@ -112,12 +112,44 @@ const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
     acts_[i + 1].resize(x.rows(), layers_[i]->out_features());
     layers_[i]->forward(acts_[i], acts_[i + 1]);
   }
+  output_ = layers_.size();
+  inferred_ = false;
   return acts_.back();
+}
+
+template <typename T>
+const Matrix<T>& Network<T>::infer(const Matrix<T>& x) {
+  if (layers_.empty()) throw std::logic_error("Network::infer: no layers");
+  if (x.cols() != in_features())
+    throw std::invalid_argument("Network::infer: input has " + std::to_string(x.cols()) +
+                                " features, network takes " + std::to_string(in_features()));
+  inferred_ = true;
+  const Matrix<T>* in = &x;
+  for (std::size_t i = 0; i < layers_.size(); ++i) {
+    if (layers_[i]->elementwise() && in != &x) {
+      layers_[i]->forward(acts_[output_], acts_[output_]);
+      continue;
+    }
+    acts_[i + 1].resize(x.rows(), layers_[i]->out_features());
+    layers_[i]->forward(*in, acts_[i + 1]);
+    in = &acts_[i + 1];
+    output_ = i + 1;
+  }
+  return acts_[output_];
+}
+
+template <typename T>
+void Network<T>::require_forward(const char* what) const {
+  if (inferred_)
+    throw std::logic_error(
+        std::string("Network::") + what +
+        ": the last pass was infer(), which keeps no activations (forward first)");
 }
 
 template <typename T>
 void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool input_grad,
                           bool accumulate) {
+  require_forward("backward");
   if (grad_output.rows() != acts_.back().rows() || grad_output.cols() != out_features())
     throw std::invalid_argument(
         "Network::backward: gradient is " + std::to_string(grad_output.rows()) + "x" +
@@ -138,6 +170,7 @@ void Network<T>::backward(const Matrix<T>& grad_output, bool param_grads, bool i
 template <typename T>
 ConstRows<T> Network<T>::input_gradient_of_rows(const RowIndices& rows,
                                                 const Matrix<T>& grad_output) {
+  require_forward("input_gradient_of_rows");
   const auto n = Eigen::Index(rows.size()), batch = acts_.back().rows();
   if (grad_output.rows() < n || grad_output.cols() != out_features())
     throw std::invalid_argument("Network::input_gradient_of_rows: gradient is " +

@@ -227,7 +227,7 @@ PixelSacAgent::PixelSacAgent(int action_dim, const PixelSacConfig& config, std::
 
 void PixelSacAgent::act(const float* obs, bool deterministic, float* action) {
   act_obs_ = nn::ConstMatrixMap<float>(obs, 1, observation_size());
-  const nn::MatrixF& out = act_trunk_.forward(act_head_.forward(act_convs_.forward(act_obs_)));
+  const nn::MatrixF& out = act_trunk_.infer(act_head_.infer(act_convs_.infer(act_obs_)));
   if (deterministic) {
     for (int i = 0; i < action_dim_; ++i) action[i] = std::tanh(out(0, i));
     return;
@@ -290,14 +290,15 @@ const nn::MatrixF& PixelSacAgent::compute_critic_target(const Batch& batch,
                                                         const nn::MatrixF& next_eps) {
   const int f = config_.feature_dim, a = action_dim_;
   const float alpha = std::exp(log_alpha_[0]);
-  // y = r + not_done gamma (min(Q1', Q2')(s', a') - alpha log pi(a'|s')), a' ~ pi(s').
-  const nn::MatrixF& features = actor_head_.forward(actor_convs_.forward(batch.next_obs));
-  dist_.sample(actor_trunk_.forward(features), next_eps, float(config_.log_std_min),
+  // y = r + not_done gamma (min(Q1', Q2')(s', a') - alpha log pi(a'|s')), a' ~ pi(s'); nothing
+  // is backpropagated through these passes, so they keep no activations.
+  const nn::MatrixF& features = actor_head_.infer(actor_convs_.infer(batch.next_obs));
+  dist_.sample(actor_trunk_.infer(features), next_eps, float(config_.log_std_min),
                float(config_.log_std_max));
-  sa_.leftCols(f) = target_head_.forward(target_convs_.forward(batch.next_obs));
+  sa_.leftCols(f) = target_head_.infer(target_convs_.infer(batch.next_obs));
   sa_.rightCols(a) = dist_.action;
-  const nn::MatrixF& tq1 = target_q1_.forward(sa_);
-  const nn::MatrixF& tq2 = target_q2_.forward(sa_);
+  const nn::MatrixF& tq1 = target_q1_.infer(sa_);
+  const nn::MatrixF& tq2 = target_q2_.infer(sa_);
   target_q_ =
       batch.reward.array() + batch.not_done.array() * float(config_.discount) *
                                  (tq1.array().min(tq2.array()) - alpha * dist_.log_prob.array());

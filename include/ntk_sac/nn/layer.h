@@ -70,6 +70,10 @@ class Layer {
     throw std::logic_error("layer " + type() + " has no backward_rows");
   }
 
+  /// Whether out = f(in) entry by entry, so that forward may write over its own input
+  /// (Network::infer does).
+  virtual bool elementwise() const { return false; }
+
   virtual std::unique_ptr<Layer<T>> clone() const = 0;
 };
 
@@ -120,6 +124,7 @@ class ReLU : public Activation<T> {
  public:
   using Activation<T>::Activation;
   std::string type() const override { return "relu"; }
+  bool elementwise() const override { return true; }
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;
@@ -136,6 +141,7 @@ class Tanh : public Activation<T> {
  public:
   using Activation<T>::Activation;
   std::string type() const override { return "tanh"; }
+  bool elementwise() const override { return true; }
   void forward(const Matrix<T>& in, Matrix<T>& out) override;
   void backward(const Matrix<T>& in, const Matrix<T>& out, const Matrix<T>& grad_out,
                 Matrix<T>* grad_in, bool param_grads, bool accumulate) override;

@@ -74,6 +74,10 @@ class Network {
   /// Forward pass of a batch (B x in_features); returns the B x out_features output. Keeps every
   /// layer's input for backward(). Buffers are reused: no allocation while B stays the same.
   const Matrix<T>& forward(const Matrix<T>& x);
+  /// The same output for a pass that is never backpropagated (a target network, acting): keeps
+  /// no input copy and runs ReLU and Tanh over their input in place, so it holds one activation
+  /// per other layer. backward() and input_gradient_of_rows() then refuse until the next forward.
+  const Matrix<T>& infer(const Matrix<T>& x);
   /// Backward pass from dL/d(output) (B x out_features, one row per sample: per-sample weights
   /// are just its rows). Adds dL/d(theta) to gradients() when `param_grads` (writes it over them
   /// when not `accumulate`: no zero_grad() needed, one pass over the buffer less); computes
@@ -88,7 +92,7 @@ class Network {
   /// after the first call for a batch size.
   ConstRows<T> input_gradient_of_rows(const RowIndices& rows, const Matrix<T>& grad_output);
 
-  const Matrix<T>& output() const { return acts_.back(); }
+  const Matrix<T>& output() const { return acts_[output_]; }
   const Matrix<T>& input_gradient() const { return grads_acts_.front(); }
   /// Input of layer i of the last forward (i = num_layers(): the output).
   const Matrix<T>& activation(int i) const { return acts_[i]; }
@@ -112,7 +116,10 @@ class Network {
   Vector<T> own_params_, own_grads_;
   T* params_ = nullptr;
   T* grads_ = nullptr;
+  void require_forward(const char* what) const;
   std::vector<Matrix<T>> acts_{1};
+  std::size_t output_ = 0;  // the last pass's output is acts_[output_]
+  bool inferred_ = false;   // the last pass was infer(): acts_ are not a forward's
   std::vector<Matrix<T>> grads_acts_{1};
   std::vector<Matrix<T>> row_grads_{1};  // input_gradient_of_rows's, sized for the whole batch
   std::vector<bool> row_seen_;
