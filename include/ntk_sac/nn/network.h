@@ -110,13 +110,13 @@ class Network {
 
  private:
   void rebind_layers();
+  void require_forward(const char* what) const;  // throws after infer()
   std::vector<std::unique_ptr<Layer<T>>> layers_;
   std::vector<std::string> names_;
   std::size_t size_ = 0;
   Vector<T> own_params_, own_grads_;
   T* params_ = nullptr;
   T* grads_ = nullptr;
-  void require_forward(const char* what) const;
   std::vector<Matrix<T>> acts_{1};
   std::size_t output_ = 0;  // the last pass's output is acts_[output_]
   bool inferred_ = false;   // the last pass was infer(): acts_ are not a forward's
