@@ -32,6 +32,6 @@ for r in $(seq 1 "$rounds"); do
     "$(cut -d' ' -f1 /proc/loadavg)"
   heap_a=$(sed -n 's/.*SAC+AE (decoder)  threads 2:.*agent heap \([0-9]*\) MB.*/\1/p' <<<"$ours")
   peak_b=$(sed -n 's/.*SAC+AE update median.*peak resident \([0-9]*\) MB, \([0-9]*\) MB before.*/\1 \2/p' <<<"$theirs")
-  printf 'round %d  memory: ntk_sac agent %s MB on the heap  |  PyTorch peak resident %s MB, %s MB of it before the agent (torch itself)\n' \
+  printf 'round %d  memory: ntk_sac agent %s MB on the heap  |  PyTorch peak resident %s MB, %s MB of it before the agent (torch and the encoder bench)\n' \
     "$r" "$heap_a" "${peak_b% *}" "${peak_b#* }"
 done
