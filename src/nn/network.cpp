@@ -102,11 +102,18 @@ void Network<T>::initialize(Init scheme, std::mt19937_64& rng) {
 }
 
 template <typename T>
-const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
-  if (layers_.empty()) throw std::logic_error("Network::forward: no layers");
+void Network<T>::check_input(const char* what, const Matrix<T>& x) const {
+  // The messages are built only when thrown: a pass allocates nothing.
+  if (layers_.empty()) throw std::logic_error(std::string("Network::") + what + ": no layers");
   if (x.cols() != in_features())
-    throw std::invalid_argument("Network::forward: input has " + std::to_string(x.cols()) +
-                                " features, network takes " + std::to_string(in_features()));
+    throw std::invalid_argument(std::string("Network::") + what + ": input has " +
+                                std::to_string(x.cols()) + " features, network takes " +
+                                std::to_string(in_features()));
+}
+
+template <typename T>
+const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
+  check_input("forward", x);
   acts_[0] = x;
   for (std::size_t i = 0; i < layers_.size(); ++i) {
     acts_[i + 1].resize(x.rows(), layers_[i]->out_features());
@@ -119,10 +126,7 @@ const Matrix<T>& Network<T>::forward(const Matrix<T>& x) {
 
 template <typename T>
 const Matrix<T>& Network<T>::infer(const Matrix<T>& x) {
-  if (layers_.empty()) throw std::logic_error("Network::infer: no layers");
-  if (x.cols() != in_features())
-    throw std::invalid_argument("Network::infer: input has " + std::to_string(x.cols()) +
-                                " features, network takes " + std::to_string(in_features()));
+  check_input("infer", x);
   inferred_ = true;
   const Matrix<T>* in = &x;
   for (std::size_t i = 0; i < layers_.size(); ++i) {

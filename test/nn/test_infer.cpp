@@ -74,7 +74,9 @@ TEST(Infer, BackwardIsRefusedUntilTheNextForward) {
   EXPECT_CONTAINS(test::error_of<std::logic_error>([&] { net.input_gradient_of_rows({0}, g); }),
                   "the last pass was infer()");
   EXPECT_CONTAINS(test::error_of<std::invalid_argument>([&] { net.infer(MatrixD::Zero(2, 4)); }),
-                  "input has 4 features, network takes 3");
+                  "Network::infer: input has 4 features, network takes 3");
+  EXPECT_CONTAINS(test::error_of<std::invalid_argument>([&] { net.forward(MatrixD::Zero(2, 4)); }),
+                  "Network::forward: input has 4 features, network takes 3");
   // A forward makes backward possible again, with the gradients of a network never inferred.
   auto fresh = net;
   net.forward(x);

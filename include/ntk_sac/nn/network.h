@@ -110,7 +110,8 @@ class Network {
 
  private:
   void rebind_layers();
-  void require_forward(const char* what) const;  // throws after infer()
+  void check_input(const char* what, const Matrix<T>& x) const;  // layers and width
+  void require_forward(const char* what) const;                  // throws after infer()
   std::vector<std::unique_ptr<Layer<T>>> layers_;
   std::vector<std::string> names_;
   std::size_t size_ = 0;
