@@ -415,6 +415,13 @@ void TrainingLoop::resume() {
   const std::int64_t done_evals = get("eval_returns", 0, config_.eval_episodes);
   eval_returns_.resize(std::size_t(done_evals));
   if (done_evals) st.read("loop.eval_returns", {done_evals}, eval_returns_.data());
+  // The last finished evaluation, for the progress line and the final summary (checkpoints
+  // written before it was saved resume without it).
+  if (last_eval_step_ >= 0 && st.contains("loop.last_eval_returns")) {
+    EvalRecord eval{last_eval_step_, std::vector<double>(std::size_t(config_.eval_episodes))};
+    st.read("loop.last_eval_returns", {config_.eval_episodes}, eval.returns.data());
+    last_eval_ = eval;
+  }
   const std::int64_t a = shape_.action_dim;
   const std::int64_t length = get("episode_step", 0, shape_.episode_length);
   episode_actions_.resize(std::size_t(length * a));
@@ -686,6 +693,9 @@ std::string TrainingLoop::save_checkpoint() {
   st.add("loop.stat_sums", {6}, stat_sums_);
   if (!eval_returns_.empty())
     st.add("loop.eval_returns", {std::int64_t(eval_returns_.size())}, eval_returns_.data());
+  if (last_eval_)
+    st.add("loop.last_eval_returns", {std::int64_t(last_eval_->returns.size())},
+           last_eval_->returns.data());
   const auto a = std::int64_t(action_size());
   const auto length = std::int64_t(episode_actions_.size()) / a;
   put("episode_step", length);

@@ -115,6 +115,15 @@ TEST(TrainingLoop, InterruptedAnywhereAndResumedIsTheSameRunBitForBit) {
     TrainingLoop loop(tiny(b), shape_of(*task, "cartpole_balance", 1));
     EXPECT_TRUE(loop.resumed());
     EXPECT_EQ(loop.step(), 1000);
+    // The evaluation finished in an earlier session is the loop's last one (progress, summary).
+    ASSERT_TRUE(loop.last_eval());
+    EXPECT_EQ(loop.last_eval()->step, 1000);
+    ASSERT_EQ(loop.last_eval()->returns.size(), 2u);
+    std::istringstream eval(test::read_file(a / "eval.csv"));
+    std::string header, first;
+    std::getline(eval, header);
+    std::getline(eval, first);
+    EXPECT_NEAR(loop.last_eval()->mean(), std::stod(first.substr(first.find(',') + 1)), 1e-4);
     EXPECT_TRUE(run_in_process(loop, *task));
   }
   const auto sa = nn::load_safetensors((a / "checkpoint.safetensors").string());
